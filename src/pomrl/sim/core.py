@@ -1,0 +1,561 @@
+"""The step function of the reference game (rules.md §5-§6), compiled with numba, on the flat state of
+:mod:`pomrl.sim.constants`.
+
+The code follows rules.md §6 literally, section by section (6.1 ... 6.10); the comments name the section.
+Positions are cell indices ``row * 8 + col``. All functions work in place on one state vector; batched helpers
+live in :mod:`pomrl.sim.batch`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .constants import (
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_KICK,
+    A_ROW,
+    AGENT0,
+    AGENT_FIELDS,
+    AMMO_CAP,
+    B_BLAST,
+    B_COL,
+    B_DIR,
+    B_LIFE,
+    B_OWNER,
+    B_ROW,
+    BLAST_CAP,
+    BOMB,
+    BOMB_FIELDS,
+    BOMB_LIFE,
+    EXTRA_BOMB,
+    FLAMES,
+    INCR_RANGE,
+    KICK,
+    MAX_BOMBS,
+    MAX_STEPS,
+    N,
+    NCELLS,
+    OFF_AGENTS,
+    OFF_BOARD,
+    OFF_BOMBS,
+    OFF_FLAMES,
+    OFF_ITEMS,
+    OFF_NBOMBS,
+    OFF_NFLAMES,
+    OFF_STEP,
+    PASSAGE,
+    RESULT_INCOMPLETE,
+    RESULT_TIE,
+    RESULT_WIN,
+    RIGID,
+    STATE_SIZE,
+    TIE_PAPER,
+    WOOD,
+)
+
+# row/col deltas by action / direction code (0 Stop, 1 Up, 2 Down, 3 Left, 4 Right)
+_DR = np.array([0, -1, 1, 0, 0, 0], dtype=np.int64)
+_DC = np.array([0, 0, 0, -1, 1, 0], dtype=np.int64)
+
+# workspace layout (int32), so the hot step allocates nothing
+_W_OCCA = 0
+_W_OCCB = _W_OCCA + NCELLS
+_W_BLAST = _W_OCCB + NCELLS
+_W_BDES = _W_BLAST + NCELLS
+_W_BPOS = _W_BDES + MAX_BOMBS
+_W_KICKEDBY = _W_BPOS + MAX_BOMBS
+_W_CROSS_E = _W_KICKEDBY + MAX_BOMBS
+_W_CROSS_I = _W_CROSS_E + MAX_BOMBS + 2
+_W_CROSS_A = _W_CROSS_I + MAX_BOMBS + 2
+_W_DELB_K = _W_CROSS_A + MAX_BOMBS + 2
+_W_DELB_P = _W_DELB_K + MAX_BOMBS
+WORKSPACE_SIZE = _W_DELB_P + MAX_BOMBS
+
+
+def new_state() -> np.ndarray:
+    """An all-zero state vector (an empty board with no agents alive); fill it with a generator or loader."""
+    return np.zeros(STATE_SIZE, dtype=np.int16)
+
+
+def new_workspace() -> np.ndarray:
+    """Scratch memory for :func:`step_ws`; one per thread of play."""
+    return np.zeros(WORKSPACE_SIZE, dtype=np.int32)
+
+
+@njit(cache=True, inline="always")
+def _is_powerup(v):
+    return v == EXTRA_BOMB or v == INCR_RANGE or v == KICK
+
+
+@njit(cache=True, inline="always")
+def _target(cell, d):
+    """Cell reached from ``cell`` in direction ``d`` (1..4), or -1 off the board."""
+    r = cell // N + _DR[d]
+    c = cell % N + _DC[d]
+    if r < 0 or r >= N or c < 0 or c >= N:
+        return -1
+    return r * N + c
+
+
+@njit(cache=True)
+def step_ws(s, a0, a1, ws):
+    """Advance state ``s`` by one step with actions ``a0`` (agent 0) and ``a1`` (agent 1), in place.
+
+    ``ws`` is a workspace from :func:`new_workspace`. Raises ``OverflowError`` if a bomb would be laid
+    into a full bomb list (cannot happen in real play, see constants).
+    """
+    board = s[OFF_BOARD : OFF_BOARD + NCELLS]
+    items = s[OFF_ITEMS : OFF_ITEMS + NCELLS]
+    flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
+    bombs = s[OFF_BOMBS : OFF_BOMBS + MAX_BOMBS * BOMB_FIELDS]
+
+    # ---- 6.1 flames burn down (per cell; exact, see constants) ----
+    if s[OFF_NFLAMES] > 0:
+        total = 0
+        for c in range(NCELLS):
+            b3 = 3 * c
+            n0 = flames[b3]
+            n1 = flames[b3 + 1]
+            n2 = flames[b3 + 2]
+            if n0 + n1 + n2 == 0:
+                continue
+            if n0 > 0:
+                # the first dying flame pops the hidden item onto the board, any further one leaves Passage
+                if n0 == 1 and items[c] != 0:
+                    board[c] = items[c]
+                else:
+                    board[c] = PASSAGE
+                items[c] = 0
+            flames[b3] = n1
+            flames[b3 + 1] = n2
+            flames[b3 + 2] = 0
+            if n1 + n2 > 0:
+                board[c] = FLAMES
+                total += n1 + n2
+        s[OFF_NFLAMES] = total
+
+    # ---- 6.2 agents: clear their cells, lay bombs, choose intended cells ----
+    alive_id0 = -1
+    alive_id1 = -1
+    na = 0
+    for aid in range(2):
+        if s[OFF_AGENTS + aid * AGENT_FIELDS + A_ALIVE] != 0:
+            if na == 0:
+                alive_id0 = aid
+            else:
+                alive_id1 = aid
+            na += 1
+    pos0 = -1
+    pos1 = -1
+    des0 = -1
+    des1 = -1
+    nb = s[OFF_NBOMBS]
+    for i in range(na):
+        aid = alive_id0 if i == 0 else alive_id1
+        ao = OFF_AGENTS + aid * AGENT_FIELDS
+        p = s[ao + A_ROW] * N + s[ao + A_COL]
+        board[p] = PASSAGE
+        d = p
+        act = a0 if aid == 0 else a1
+        if act == 5:
+            free = True
+            for k in range(nb):
+                if bombs[k * BOMB_FIELDS + B_ROW] * N + bombs[k * BOMB_FIELDS + B_COL] == p:
+                    free = False
+                    break
+            if free and s[ao + A_AMMO] > 0:
+                if nb >= MAX_BOMBS:
+                    raise OverflowError("bomb list full (MAX_BOMBS)")
+                s[ao + A_AMMO] -= 1
+                bo = nb * BOMB_FIELDS
+                bombs[bo + B_ROW] = p // N
+                bombs[bo + B_COL] = p % N
+                bombs[bo + B_OWNER] = aid
+                bombs[bo + B_LIFE] = BOMB_LIFE
+                bombs[bo + B_BLAST] = s[ao + A_BLAST]
+                bombs[bo + B_DIR] = 0
+                nb += 1
+                s[OFF_NBOMBS] = nb
+        elif act >= 1 and act <= 4:
+            t = _target(p, act)
+            if t >= 0 and board[t] != RIGID and board[t] != WOOD:
+                d = t
+        if i == 0:
+            pos0 = p
+            des0 = d
+        else:
+            pos1 = p
+            des1 = d
+
+    # ---- 6.3 bombs: clear their cells, choose intended cells ----
+    bdes = ws[_W_BDES : _W_BDES + MAX_BOMBS]
+    bpos = ws[_W_BPOS : _W_BPOS + MAX_BOMBS]
+    kicked_by = ws[_W_KICKEDBY : _W_KICKEDBY + MAX_BOMBS]
+    any_move = des0 != pos0 or des1 != pos1
+    for k in range(nb):
+        bo = k * BOMB_FIELDS
+        p = bombs[bo + B_ROW] * N + bombs[bo + B_COL]
+        board[p] = PASSAGE
+        bpos[k] = p
+        bdes[k] = p
+        kicked_by[k] = -1
+        dr = bombs[bo + B_DIR]
+        if dr != 0:
+            t = _target(p, dr)
+            if t >= 0:
+                v = board[t]
+                if not _is_powerup(v) and v != RIGID and v != WOOD:
+                    bdes[k] = t
+                    any_move = True
+
+    kick_of0 = -1
+    kick_of1 = -1
+    if any_move:
+        occa = ws[_W_OCCA : _W_OCCA + NCELLS]
+        occb = ws[_W_OCCB : _W_OCCB + NCELLS]
+        occa[:] = 0
+        occb[:] = 0
+        # ---- 6.4 swaps (edge crossings) ----
+        cross_e = ws[_W_CROSS_E : _W_CROSS_E + MAX_BOMBS + 2]
+        cross_i = ws[_W_CROSS_I : _W_CROSS_I + MAX_BOMBS + 2]
+        cross_a = ws[_W_CROSS_A : _W_CROSS_A + MAX_BOMBS + 2]
+        ncross = 0
+        for i in range(na):
+            p = pos0 if i == 0 else pos1
+            d = des0 if i == 0 else des1
+            if d != p:
+                e = min(p, d) * NCELLS + max(p, d)
+                found = -1
+                for x in range(ncross):
+                    if cross_e[x] == e:
+                        found = x
+                        break
+                if found >= 0:
+                    # agent-agent swap: both stay (the earlier one can only be agent 0)
+                    des1 = pos1
+                    des0 = pos0
+                else:
+                    cross_e[ncross] = e
+                    cross_i[ncross] = i
+                    cross_a[ncross] = 1
+                    ncross += 1
+        for k in range(nb):
+            if bdes[k] != bpos[k]:
+                e = min(bpos[k], bdes[k]) * NCELLS + max(bpos[k], bdes[k])
+                found = -1
+                for x in range(ncross):
+                    if cross_e[x] == e:
+                        found = x
+                        break
+                if found >= 0:
+                    bdes[k] = bpos[k]
+                    if cross_a[found] == 0:
+                        j = cross_i[found]
+                        bdes[j] = bpos[j]  # bomb-bomb swap: both stay
+                    # bomb-agent swap: only the bomb is sent back
+                else:
+                    cross_e[ncross] = e
+                    cross_i[ncross] = k
+                    cross_a[ncross] = 0
+                    ncross += 1
+
+        # ---- 6.5 same-target conflicts (loop A) ----
+        if na > 0:
+            occa[des0] += 1
+        if na > 1:
+            occa[des1] += 1
+        for k in range(nb):
+            occb[bdes[k]] += 1
+        changed = True
+        while changed:
+            changed = False
+            if na > 0 and des0 != pos0 and (occa[des0] > 1 or occb[des0] > 1):
+                des0 = pos0
+                occa[pos0] += 1
+                changed = True
+            if na > 1 and des1 != pos1 and (occa[des1] > 1 or occb[des1] > 1):
+                des1 = pos1
+                occa[pos1] += 1
+                changed = True
+            for k in range(nb):
+                if bdes[k] != bpos[k] and (occb[bdes[k]] > 1 or occa[bdes[k]] > 1):
+                    bdes[k] = bpos[k]
+                    occb[bpos[k]] += 1
+                    changed = True
+
+        # ---- 6.6 agent-bomb contacts and kicks ----
+        delb_k = ws[_W_DELB_K : _W_DELB_K + MAX_BOMBS]
+        delb_p = ws[_W_DELB_P : _W_DELB_P + MAX_BOMBS]
+        ndelb = 0
+        dela0 = -1  # delayed agent reverts: positions to restore for agent index 0 / 1 (-1 = none)
+        dela1 = -1
+        for k in range(nb):
+            d = bdes[k]
+            if occa[d] == 0:
+                continue
+            i = -1
+            if na > 0 and des0 == d:
+                i = 0
+            elif na > 1 and des1 == d:
+                i = 1
+            if i < 0:
+                continue
+            pi = pos0 if i == 0 else pos1
+            if d == pi:
+                if d != bpos[k]:
+                    delb_k[ndelb] = k
+                    delb_p[ndelb] = bpos[k]
+                    ndelb += 1
+                continue
+            aid = alive_id0 if i == 0 else alive_id1
+            ao = OFF_AGENTS + aid * AGENT_FIELDS
+            if s[ao + A_KICK] == 0:
+                delb_k[ndelb] = k
+                delb_p[ndelb] = bpos[k]
+                ndelb += 1
+                if i == 0:
+                    dela0 = pi
+                else:
+                    dela1 = pi
+                continue
+            dr = a0 if aid == 0 else a1
+            t = _target(d, dr)
+            ok = t >= 0
+            if ok:
+                v = board[t]
+                ok = occa[t] == 0 and occb[t] == 0 and not _is_powerup(v) and v != RIGID and v != WOOD
+            if ok:
+                occb[d] = 0
+                delb_k[ndelb] = k
+                delb_p[ndelb] = t
+                ndelb += 1
+                kicked_by[k] = i
+                if i == 0:
+                    kick_of0 = k
+                else:
+                    kick_of1 = k
+                bombs[k * BOMB_FIELDS + B_DIR] = dr
+            else:
+                delb_k[ndelb] = k
+                delb_p[ndelb] = bpos[k]
+                ndelb += 1
+                if i == 0:
+                    dela0 = pi
+                else:
+                    dela1 = pi
+        for x in range(ndelb):
+            bdes[delb_k[x]] = delb_p[x]
+            occb[delb_p[x]] += 1
+        if dela0 >= 0:
+            des0 = dela0
+            occa[dela0] += 1
+        if dela1 >= 0:
+            des1 = dela1
+            occa[dela1] += 1
+
+        # ---- 6.7 late conflicts (loop B) ----
+        if ndelb > 0 or dela0 >= 0 or dela1 >= 0:
+            changed = True
+            while changed:
+                changed = False
+                for i in range(na):
+                    p = pos0 if i == 0 else pos1
+                    d = des0 if i == 0 else des1
+                    if d != p and (occa[d] > 1 or occb[d] != 0):
+                        ko = kick_of0 if i == 0 else kick_of1
+                        if ko >= 0:
+                            kicked_by[ko] = -1
+                            bdes[ko] = bpos[ko]
+                            occb[bpos[ko]] += 1
+                            if i == 0:
+                                kick_of0 = -1
+                            else:
+                                kick_of1 = -1
+                        if i == 0:
+                            des0 = pos0
+                        else:
+                            des1 = pos1
+                        occa[p] += 1
+                        changed = True
+                for k in range(nb):
+                    d = bdes[k]
+                    if d == bpos[k] and kicked_by[k] < 0:
+                        continue
+                    if occb[d] > 1 or occa[d] != 0:
+                        bdes[k] = bpos[k]
+                        occb[bpos[k]] += 1
+                        changed = True
+                        i = kicked_by[k]
+                        if i >= 0:
+                            kicked_by[k] = -1
+                            if i == 0:
+                                kick_of0 = -1
+                                des0 = pos0
+                                occa[pos0] += 1
+                            else:
+                                kick_of1 = -1
+                                des1 = pos1
+                                occa[pos1] += 1
+
+    # ---- 6.8 apply movement, then pick-ups ----
+    for k in range(nb):
+        bo = k * BOMB_FIELDS
+        if bdes[k] == bpos[k] and kicked_by[k] < 0:
+            bombs[bo + B_DIR] = 0
+        else:
+            bombs[bo + B_ROW] = bdes[k] // N
+            bombs[bo + B_COL] = bdes[k] % N
+    for i in range(na):
+        p = pos0 if i == 0 else pos1
+        d = des0 if i == 0 else des1
+        if d != p:
+            aid = alive_id0 if i == 0 else alive_id1
+            ao = OFF_AGENTS + aid * AGENT_FIELDS
+            s[ao + A_ROW] = d // N
+            s[ao + A_COL] = d % N
+            v = board[d]
+            if v == EXTRA_BOMB:
+                s[ao + A_AMMO] = min(s[ao + A_AMMO] + 1, AMMO_CAP)
+            elif v == INCR_RANGE:
+                s[ao + A_BLAST] = min(s[ao + A_BLAST] + 1, BLAST_CAP)
+            elif v == KICK:
+                s[ao + A_KICK] = 1
+
+    # ---- 6.9 bomb ticks and explosions ----
+    explode = False
+    for k in range(nb):
+        bo = k * BOMB_FIELDS
+        bombs[bo + B_LIFE] -= 1
+        if bombs[bo + B_LIFE] == 0:
+            explode = True
+        elif board[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] == FLAMES:
+            bombs[bo + B_LIFE] = 0
+            explode = True
+    any_blast = explode
+    if explode:
+        blast = ws[_W_BLAST : _W_BLAST + NCELLS]
+        blast[:] = 0
+        while explode:
+            explode = False
+            for k in range(nb):
+                bo = k * BOMB_FIELDS
+                if bombs[bo + B_LIFE] != 0:
+                    continue
+                oo = OFF_AGENTS + bombs[bo + B_OWNER] * AGENT_FIELDS + A_AMMO
+                s[oo] = min(s[oo] + 1, AMMO_CAP)
+                br = bombs[bo + B_ROW]
+                bc = bombs[bo + B_COL]
+                blast[br * N + bc] = 1
+                reach = bombs[bo + B_BLAST]
+                for dr in range(1, 5):
+                    for dist in range(1, reach):
+                        r = br + _DR[dr] * dist
+                        c = bc + _DC[dr] * dist
+                        if r < 0 or r >= N or c < 0 or c >= N:
+                            break
+                        cell = r * N + c
+                        v = board[cell]
+                        if v == RIGID:
+                            break
+                        blast[cell] = 1
+                        if v == WOOD:
+                            break
+            # remove exploded bombs, keeping the order of the rest
+            w = 0
+            for k in range(nb):
+                bo = k * BOMB_FIELDS
+                if bombs[bo + B_LIFE] == 0:
+                    continue
+                if w != k:
+                    wo = w * BOMB_FIELDS
+                    for f in range(BOMB_FIELDS):
+                        bombs[wo + f] = bombs[bo + f]
+                w += 1
+            nb = w
+            s[OFF_NBOMBS] = nb
+            for k in range(nb):
+                bo = k * BOMB_FIELDS
+                if blast[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] != 0:
+                    bombs[bo + B_LIFE] = 0
+                    explode = True
+
+    # ---- 6.10 redraw and deaths ----
+    for k in range(nb):
+        bo = k * BOMB_FIELDS
+        board[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] = BOMB
+    if any_blast:
+        blast = ws[_W_BLAST : _W_BLAST + NCELLS]
+        added = 0
+        for c in range(NCELLS):
+            if blast[c] != 0:
+                flames[3 * c + 2] += 1
+                added += 1
+        s[OFF_NFLAMES] += added
+    if s[OFF_NFLAMES] > 0:
+        for c in range(NCELLS):
+            if flames[3 * c] + flames[3 * c + 1] + flames[3 * c + 2] > 0:
+                board[c] = FLAMES
+    for i in range(na):
+        aid = alive_id0 if i == 0 else alive_id1
+        ao = OFF_AGENTS + aid * AGENT_FIELDS
+        p = s[ao + A_ROW] * N + s[ao + A_COL]
+        if board[p] == FLAMES:
+            s[ao + A_ALIVE] = 0
+        else:
+            board[p] = AGENT0 + aid
+    s[OFF_STEP] += 1
+
+
+@njit(cache=True)
+def step(s, a0, a1):
+    """Advance ``s`` by one step (allocates a workspace; hot loops should call :func:`step_ws`)."""
+    step_ws(s, a0, a1, np.zeros(WORKSPACE_SIZE, dtype=np.int32))
+
+
+@njit(cache=True, inline="always")
+def num_alive(s):
+    return (s[OFF_AGENTS + A_ALIVE] != 0) + (s[OFF_AGENTS + AGENT_FIELDS + A_ALIVE] != 0)
+
+
+@njit(cache=True)
+def is_done(s):
+    """rules.md §5: done when step_count >= 800 or at most one agent is alive."""
+    return s[OFF_STEP] >= MAX_STEPS or num_alive(s) <= 1
+
+
+@njit(cache=True)
+def reward(s, player, tie_mode):
+    """The reward ``player`` receives for the step that produced ``s`` (rules.md §5).
+
+    ``tie_mode`` 0 (reference): a double death before step 800 gives 0 to both. 1 (paper): every tie gives -1.
+    """
+    alive_me = s[OFF_AGENTS + player * AGENT_FIELDS + A_ALIVE] != 0
+    n = num_alive(s)
+    if n == 1:
+        return 1 if alive_me else -1
+    if s[OFF_STEP] >= MAX_STEPS:
+        return -1
+    if n == 0 and tie_mode == TIE_PAPER:
+        return -1
+    return 0
+
+
+@njit(cache=True)
+def result(s):
+    """(result code, winner id): RESULT_INCOMPLETE/WIN/TIE and the winner's id (-1 unless a win)."""
+    if not is_done(s):
+        return RESULT_INCOMPLETE, -1
+    if num_alive(s) == 1:
+        return RESULT_WIN, 0 if s[OFF_AGENTS + A_ALIVE] != 0 else 1
+    return RESULT_TIE, -1
+
+
+@njit(cache=True, inline="always")
+def copy_state(dst, src):
+    """dst[:] = src, for preallocated states."""
+    for i in range(STATE_SIZE):
+        dst[i] = src[i]
