@@ -1,0 +1,74 @@
+# pomrl: `make help` lists the targets. Make variables become Hydra overrides: `make train opp=static k=3`.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# the torch requirement installed first; the default takes the CPU wheel that lies on this machine's disk
+TORCH_SPEC ?= torch==2.13.0
+STAMP := $(VENV)/.installed
+
+# paper aliases and run knobs (empty = the config's default)
+opp ?=
+k ?=
+rollouts ?=
+seed ?=
+EXP ?=
+RUN ?=
+CKPT ?=
+GIF ?=
+ARGS ?=
+OVR = $(if $(opp),opp=$(opp)) $(if $(k),k=$(k)) $(if $(rollouts),rollouts=$(rollouts)) $(if $(seed),seed=$(seed))
+
+help: ## list the targets
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*?## "}{printf "  \033[36m%-10s\033[0m %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q "$(TORCH_SPEC)"
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP) ## make .venv: the CPU torch wheel first (TORCH_SPEC=...), then pomrl with its dev extra
+
+test: $(STAMP) ## run the default test suite (not the `slow` tests)
+	$(PY) -m pytest -q $(ARGS)
+
+test-all: $(STAMP) ## run every test, the slow ones included
+	$(PY) -m pytest -q -m "slow or not slow" $(ARGS)
+
+lint: $(STAMP) ## ruff check + format check
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/ruff format --check src tests
+
+format: $(STAMP) ## ruff format + autofix
+	$(VENV)/bin/ruff format src tests
+	$(VENV)/bin/ruff check --fix src tests
+
+bench: $(STAMP) ## speed figures: table on stdout, JSON in bench.json (ARGS="--only sim")
+	$(PY) -m pomrl.bench --json bench.json $(ARGS)
+
+conformance: $(STAMP) ## replay the bundled reference traces through the simulator and SimpleAgent
+	$(PY) -m pomrl.sim.conformance $$(ls tests/data/*.jsonl.gz | grep -v decisions)
+	$(PY) -m pomrl.agents.conformance tests/data/simple_agent_decisions.jsonl.gz
+
+train: $(STAMP) ## train (A3C / PI-A3C): make train opp=static k=3 [rollouts=75 seed=1 ARGS="..."]
+	$(PY) -m pomrl.train $(OVR) $(ARGS)
+
+evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
+	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
+
+sweep: $(STAMP) ## run a paper figure's sweep: make sweep EXP=fig3a
+	$(PY) -m pomrl.train -m +experiment=$(EXP) $(ARGS)
+
+plot: $(STAMP) ## plot a sweep: make plot RUN=multirun/...
+	$(PY) -m pomrl.plot run=$(RUN) $(ARGS)
+
+play: $(STAMP) ## watch a game: make play CKPT=path/to/checkpoint [GIF=game.gif]
+	$(PY) -m pomrl.play $(if $(CKPT),agent=checkpoint ckpt=$(CKPT)) $(if $(GIF),gif=$(GIF)) $(OVR) $(ARGS)
+
+clean: ## remove caches (keeps .venv and runs)
+	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
+	find . -name __pycache__ -prune -exec rm -rf {} +
+
+.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot play clean
