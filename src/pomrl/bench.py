@@ -49,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in rows.items():
         v = row["value"]
         vs = f"{v:,.1f}" if isinstance(v, float) and abs(v) >= 100 else f"{v:,.3g}"
-        print(f"{name:<{w}}  {vs:>14}  {row.get('unit', ''):<10}  {row.get('target') or '':<14}  {row.get('reference') or ''}")
+        unit, target, ref = row.get("unit", ""), row.get("target") or "", row.get("reference") or ""
+        print(f"{name:<{w}}  {vs:>14}  {unit:<10}  {target:<14}  {ref}")
     if args.json:
         out = {n: r["value"] for n, r in rows.items()}
         out["_details"] = {

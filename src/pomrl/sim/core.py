@@ -37,7 +37,6 @@ from .constants import (
     KICK,
     MAX_BOMBS,
     MAX_STEPS,
-    N,
     NCELLS,
     OFF_AGENTS,
     OFF_BOARD,
@@ -55,6 +54,7 @@ from .constants import (
     STATE_SIZE,
     TIE_PAPER,
     WOOD,
+    N,
 )
 
 # row/col deltas by action / direction code (0 Stop, 1 Up, 2 Down, 3 Left, 4 Right)

@@ -27,7 +27,6 @@ from .constants import (
     AGENT_FIELDS,
     INIT_AMMO,
     INIT_BLAST,
-    N,
     NCELLS,
     NUM_ITEMS,
     OFF_AGENTS,
@@ -38,6 +37,7 @@ from .constants import (
     START_RANDOM_CORNERS,
     STATE_SIZE,
     WOOD,
+    N,
 )
 from .rng import randint
 

@@ -29,7 +29,6 @@ from .constants import (
     BOMB_FIELDS,
     FLAME_LIVES,
     MAX_BOMBS,
-    N,
     NCELLS,
     NUM_AGENTS,
     OFF_AGENTS,
@@ -43,6 +42,7 @@ from .constants import (
     POWERUPS,
     STATE_SIZE,
     VALID_BOARD_CODES,
+    N,
 )
 
 _FIELDS = ("step_count", "board", "agents", "bombs", "flames", "items")
