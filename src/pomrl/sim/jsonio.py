@@ -74,10 +74,10 @@ def _pos(v: Any, field: str) -> int:
 
 def _dict(v: Any, field: str, keys: tuple[str, ...]) -> dict:
     if not isinstance(v, dict):
-        raise ValueError(f"{field}: expected an object, got {type(v).__name__}")
+        raise ValueError(f"{field or 'state'}: expected an object, got {type(v).__name__}")
     for k in keys:
         if k not in v:
-            raise ValueError(f"{field}.{k}: missing field")
+            raise ValueError(f"{field + '.' if field else ''}{k}: missing field")
     return v
 
 
@@ -89,7 +89,7 @@ def _list(v: Any, field: str) -> list:
 
 def state_from_json(d: Any) -> np.ndarray:
     """Build a state vector from a trace-format ``State`` dict (fields already parsed)."""
-    d = _dict(d, "state", _FIELDS)
+    d = _dict(d, "", _FIELDS)
     s = np.zeros(STATE_SIZE, dtype=np.int16)
     s[OFF_STEP] = _int(d["step_count"], "step_count", 0, 10_000)
     board = _list(d["board"], "board")
