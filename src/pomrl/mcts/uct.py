@@ -1,0 +1,555 @@
+"""Vanilla UCT (UCB1) on the Mini-Pommerman simulator, compiled with numba.
+
+The search sees only the simulator: :func:`pomrl.sim.core.step_ws`, :func:`~pomrl.sim.core.copy_state`,
+:func:`~pomrl.sim.core.is_done`, :func:`~pomrl.sim.core.reward` and flat ``int16`` states. It knows nothing of torch.
+
+Algorithm (one *iteration* = one rollout; the budget is the number of iterations per move):
+
+1. **Selection.** Start from a copy of the root state at the root node. While the current node has all 6
+   actions expanded, pick the child maximising UCB1 ``Q/n + C * sqrt(ln N / n)`` (``N`` the parent's visits,
+   ``n`` and ``Q`` the child's visits and value sum; ties go to the lowest action index), step the state with
+   that action for the searcher and a **uniformly random action for the opponent**.
+2. **Expansion.** At the first node with untried actions, pick one untried action uniformly at random, add its
+   child node, and step (again with a random opponent action).
+3. **Rollout.** From there both players act uniformly at random (the paper: "we simulate all agents as random
+   agents") until the game ends or the depth limit is reached. The depth is counted from the root: a rollout
+   never goes deeper than ``depth`` steps below the root state, tree steps included.
+4. **Backpropagation.** The value is the terminal reward from the searcher's point of view (the simulator's
+   ``reward(s, seat, tie_mode)``: +1 win, -1 loss, ties -1 in ``paper`` mode, a double death 0 in ``reference``
+   mode), or 0 when the depth limit is reached before the game ends. It is added to every node on the path
+   (values are always from the searcher's view: the opponent is treated as part of the environment, not as a
+   minimising player, since it is modelled as random).
+
+The move is the **robust child**: the root action with the most visits; ties go to the higher mean value, then
+to the lower action index.
+
+Open loop, not closed loop. A node is a *sequence of the searcher's actions* from the root, not a stored
+state. Every iteration re-simulates the state from the root along the path, drawing fresh random opponent
+actions. Why: the opponent is stochastic (random in the model), so one searcher action sequence leads to many
+different states; a closed-loop tree would have to either branch on the opponent's 6 actions too (36 children
+per node, which at 75-150 rollouts leaves almost every node with one visit and the tree two plies deep) or
+freeze the first sampled opponent reply (which turns one random draw into a certainty: the search would trust
+an opponent that once happened to stand still). Open loop averages over opponent replies in the node statistics,
+which is the quantity a searcher facing a random opponent wants, and it needs no state storage: re-simulating
+a path costs at most ``depth`` steps, which the rollout pays anyway. The price is that a node's value mixes
+states, so deep nodes are noisier; with a 25-step horizon and the paper's budgets this is the better trade.
+
+Memory is preallocated in a :class:`SearchWorkspace` (node arrays sized ``budget + 1``, since an iteration
+adds at most one node; working states; simulator workspaces); nothing is allocated per iteration. The same
+workspace serves a batch of ``B`` searches (one per game), each with its own random stream.
+
+Network-biased rollouts (the paper's PI-A3C-NN): see :func:`descend_batch` / :func:`finish_batch` and
+``docs/mcts.md``. The search is split at the expanded leaf: a compiled pass walks every game of the batch to
+its leaf, Python evaluates the caller's ``rollout_policy(states, seats) -> probs [n, 6]`` once on all leaf states
+(one batched call per iteration), and a compiled pass runs the rollouts, in which the **searcher's** actions are
+drawn from the leaf's probabilities (the opponent stays uniform), then backpropagates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..sim.constants import NUM_ACTIONS, STATE_SIZE, TIE_MODES
+from ..sim.core import WORKSPACE_SIZE, copy_state, is_done, reward, step_ws
+from ..sim.rng import make_rngs, randint, uniform
+
+DEFAULT_DEPTH = 25
+DEFAULT_C = math.sqrt(2.0)
+
+# status of a descent
+LEAF, TERMINAL, DEPTH_LIMIT = 0, 1, 2
+
+
+class SearchWorkspace:
+    """Preallocated memory for ``batch`` simultaneous searches of up to ``budget`` iterations each.
+
+    Arrays (leading axis = game of the batch): ``children [B, budget+1, 6]`` (child node index or -1),
+    ``n_children [B, budget+1]``, ``visits [B, budget+1]``, ``value_sum [B, budget+1]``, ``n_nodes [B]``,
+    ``path [B, depth+1]`` (node indices of the current iteration), ``path_len [B]``, ``status [B]`` and
+    ``leaf_value [B]`` (the result of the last descent), ``leaf_depth [B]``, ``states [B, S]`` (working
+    states) and ``sim_ws [B, W]`` (simulator scratch).
+    """
+
+    def __init__(self, batch: int, budget: int, depth: int):
+        if batch < 1 or budget < 1 or depth < 1:
+            raise ValueError(f"workspace: batch, budget and depth must be >= 1, got {batch}, {budget}, {depth}")
+        self.batch, self.budget, self.depth = int(batch), int(budget), int(depth)
+        cap = self.budget + 1
+        self.children = np.full((batch, cap, NUM_ACTIONS), -1, dtype=np.int32)
+        self.n_children = np.zeros((batch, cap), dtype=np.int8)
+        self.visits = np.zeros((batch, cap), dtype=np.int32)
+        self.value_sum = np.zeros((batch, cap), dtype=np.float64)
+        self.n_nodes = np.zeros(batch, dtype=np.int32)
+        self.path = np.zeros((batch, self.depth + 1), dtype=np.int32)
+        self.path_len = np.zeros(batch, dtype=np.int32)
+        self.status = np.zeros(batch, dtype=np.int8)
+        self.leaf_value = np.zeros(batch, dtype=np.float64)
+        self.leaf_depth = np.zeros(batch, dtype=np.int32)
+        self.states = np.zeros((batch, STATE_SIZE), dtype=np.int16)
+        self.sim_ws = np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32)
+
+    def fits(self, batch: int, budget: int, depth: int) -> bool:
+        """Whether this workspace can hold ``batch`` searches of ``budget`` iterations to ``depth``."""
+        return batch <= self.batch and budget <= self.budget and depth <= self.depth
+
+
+# ---------------------------------------------------------------------------------------------------------
+# compiled core (one game; the batch drivers loop over games)
+
+
+@njit(cache=True, inline="always")
+def _step_pair(st, seat, a_me, a_op, sim_ws):
+    if seat == 0:
+        step_ws(st, a_me, a_op, sim_ws)
+    else:
+        step_ws(st, a_op, a_me, sim_ws)
+
+
+@njit(cache=True)
+def _reset_tree(children, n_children, visits, value_sum):
+    for a in range(NUM_ACTIONS):
+        children[0, a] = -1
+    n_children[0] = 0
+    visits[0] = 0
+    value_sum[0] = 0.0
+
+
+@njit(cache=True)
+def _descend(root, seat, depth, c, tie_mode, rng, st, sim_ws, children, n_children, visits, value_sum, n_nodes, path):
+    """Selection + expansion of one iteration. Returns (new n_nodes, path length, status, value, leaf depth).
+
+    On return ``st`` holds the state reached; ``status`` is LEAF (rollout needed), TERMINAL (``value`` is the
+    terminal reward) or DEPTH_LIMIT (value 0).
+    """
+    copy_state(st, root)
+    node = 0
+    path[0] = 0
+    plen = 1
+    d = 0
+    while True:
+        if d >= depth:
+            return n_nodes, plen, DEPTH_LIMIT, 0.0, d
+        nc = n_children[node]
+        if nc < NUM_ACTIONS:
+            # expansion: the k-th untried action, k uniform
+            k = randint(rng, NUM_ACTIONS - nc)
+            a = 0
+            for x in range(NUM_ACTIONS):
+                if children[node, x] < 0:
+                    if k == 0:
+                        a = x
+                        break
+                    k -= 1
+            new = n_nodes
+            n_nodes += 1
+            for y in range(NUM_ACTIONS):
+                children[new, y] = -1
+            n_children[new] = 0
+            visits[new] = 0
+            value_sum[new] = 0.0
+            children[node, a] = new
+            n_children[node] = nc + 1
+            _step_pair(st, seat, a, randint(rng, NUM_ACTIONS), sim_ws)
+            path[plen] = new
+            plen += 1
+            d += 1
+            if is_done(st):
+                return n_nodes, plen, TERMINAL, float(reward(st, seat, tie_mode)), d
+            return n_nodes, plen, LEAF, 0.0, d
+        # selection by UCB1 (all children visited at least once here)
+        log_n = math.log(visits[node])
+        best_a = 0
+        best_u = -1e300
+        for x in range(NUM_ACTIONS):
+            ch = children[node, x]
+            n = visits[ch]
+            u = value_sum[ch] / n + c * math.sqrt(log_n / n)
+            if u > best_u:
+                best_u = u
+                best_a = x
+        node = children[node, best_a]
+        _step_pair(st, seat, best_a, randint(rng, NUM_ACTIONS), sim_ws)
+        path[plen] = node
+        plen += 1
+        d += 1
+        if is_done(st):
+            return n_nodes, plen, TERMINAL, float(reward(st, seat, tie_mode)), d
+
+
+@njit(cache=True)
+def _sample(probs, rng):
+    u = uniform(rng)
+    acc = 0.0
+    for a in range(NUM_ACTIONS - 1):
+        acc += probs[a]
+        if u < acc:
+            return a
+    return NUM_ACTIONS - 1
+
+
+@njit(cache=True)
+def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs):
+    """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
+    while d < depth:
+        a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
+        _step_pair(st, seat, a_me, randint(rng, NUM_ACTIONS), sim_ws)
+        d += 1
+        if is_done(st):
+            return float(reward(st, seat, tie_mode))
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def _backprop(path, plen, visits, value_sum, v):
+    for i in range(plen):
+        nd = path[i]
+        visits[nd] += 1
+        value_sum[nd] += v
+
+
+@njit(cache=True)
+def _root_stats(children, visits, value_sum, out_visits, out_values):
+    """Root visit counts and mean values per action; returns the robust child."""
+    best = 0
+    best_n = -1
+    best_q = -1e300
+    for a in range(NUM_ACTIONS):
+        ch = children[0, a]
+        n = 0
+        q = 0.0
+        if ch >= 0:
+            n = visits[ch]
+            if n > 0:
+                q = value_sum[ch] / n
+        out_visits[a] = n
+        out_values[a] = q
+        if n > best_n or (n == best_n and q > best_q):
+            best = a
+            best_n = n
+            best_q = q
+    return best
+
+
+@njit(cache=True)
+def search_batch(
+    roots,
+    seats,
+    budget,
+    depth,
+    c,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    path,
+    out_actions,
+    out_visits,
+    out_values,
+):
+    """Vanilla UCT with uniform random rollouts for every game ``b`` of ``roots [B, S]``.
+
+    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, the other arrays from a
+    :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
+    """
+    dummy = np.zeros(NUM_ACTIONS, dtype=np.float64)
+    for b in range(roots.shape[0]):
+        ch = children[b]
+        nch = n_children[b]
+        vis = visits[b]
+        vs = value_sum[b]
+        pth = path[b]
+        rng = rngs[b]
+        st = states[b]
+        sws = sim_ws[b]
+        seat = seats[b]
+        _reset_tree(ch, nch, vis, vs)
+        n_nodes = 1
+        for _ in range(budget):
+            n_nodes, plen, status, v, d = _descend(
+                roots[b], seat, depth, c, tie_mode, rng, st, sws, ch, nch, vis, vs, n_nodes, pth
+            )
+            if status == LEAF:
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False)
+            _backprop(pth, plen, vis, vs, v)
+        out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
+
+
+@njit(cache=True)
+def reset_batch_trees(children, n_children, visits, value_sum, n_nodes, batch):
+    """Start a new search in games 0..batch-1 (root node only)."""
+    for b in range(batch):
+        _reset_tree(children[b], n_children[b], visits[b], value_sum[b])
+        n_nodes[b] = 1
+
+
+@njit(cache=True)
+def descend_batch(
+    roots,
+    seats,
+    depth,
+    c,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    n_nodes,
+    path,
+    path_len,
+    status,
+    leaf_value,
+    leaf_depth,
+):
+    """Selection + expansion of one iteration in every game; leaves the reached states in ``states``."""
+    for b in range(roots.shape[0]):
+        nn, plen, stt, v, d = _descend(
+            roots[b],
+            seats[b],
+            depth,
+            c,
+            tie_mode,
+            rngs[b],
+            states[b],
+            sim_ws[b],
+            children[b],
+            n_children[b],
+            visits[b],
+            value_sum[b],
+            n_nodes[b],
+            path[b],
+        )
+        n_nodes[b] = nn
+        path_len[b] = plen
+        status[b] = stt
+        leaf_value[b] = v
+        leaf_depth[b] = d
+
+
+@njit(cache=True)
+def finish_batch(
+    seats,
+    depth,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    visits,
+    value_sum,
+    path,
+    path_len,
+    status,
+    leaf_value,
+    leaf_depth,
+    probs,
+):
+    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, opponent uniform) and backpropagation."""
+    for b in range(seats.shape[0]):
+        v = leaf_value[b]
+        if status[b] == LEAF:
+            v = _rollout(states[b], seats[b], leaf_depth[b], depth, tie_mode, rngs[b], sim_ws[b], probs[b], True)
+        _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
+
+
+@njit(cache=True)
+def root_stats_batch(children, visits, value_sum, batch, out_actions, out_visits, out_values):
+    """Robust child, root visits and mean values for games 0..batch-1."""
+    for b in range(batch):
+        out_actions[b] = _root_stats(children[b], visits[b], value_sum[b], out_visits[b], out_values[b])
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Python side
+
+
+def _tie_mode(tie_mode) -> int:
+    if isinstance(tie_mode, str):
+        if tie_mode not in TIE_MODES:
+            raise ValueError(f"tie_mode: unknown tie mode {tie_mode!r}; expected one of {sorted(TIE_MODES)}")
+        return TIE_MODES[tie_mode]
+    if isinstance(tie_mode, bool) or int(tie_mode) not in TIE_MODES.values():
+        raise ValueError(f"tie_mode: expected one of {sorted(TIE_MODES)} or their ids, got {tie_mode!r}")
+    return int(tie_mode)
+
+
+def check_params(rollouts, depth, c) -> tuple[int, int, float]:
+    """Validate the search parameters (ValueError naming the bad one); returns them as (int, int, float)."""
+    if isinstance(rollouts, bool) or int(rollouts) != rollouts or rollouts < 1:
+        raise ValueError(f"rollouts: expected an integer >= 1, got {rollouts!r}")
+    if isinstance(depth, bool) or int(depth) != depth or depth < 1:
+        raise ValueError(f"depth: expected an integer >= 1, got {depth!r}")
+    if not (isinstance(c, int | float) and math.isfinite(c) and c >= 0):
+        raise ValueError(f"c: expected a finite number >= 0, got {c!r}")
+    return int(rollouts), int(depth), float(c)
+
+
+def _check_roots(states: np.ndarray, seats: np.ndarray) -> None:
+    if states.ndim != 2 or states.shape[1] != STATE_SIZE or states.dtype != np.int16:
+        raise ValueError(f"state: expected int16 [B, {STATE_SIZE}], got {states.dtype} {list(states.shape)}")
+    if seats.shape != (states.shape[0],):
+        raise ValueError(f"seat: expected shape [{states.shape[0]}], got {list(seats.shape)}")
+    if np.any((seats != 0) & (seats != 1)):
+        raise ValueError(f"seat: every seat must be 0 or 1, got {sorted(set(seats.tolist()))}")
+    for b in range(states.shape[0]):
+        if is_done(states[b]):
+            raise ValueError(f"state[{b}]: the game is already over; there is no move to search")
+
+
+class UCTSearch:
+    """A reusable UCT searcher: fixed parameters, one workspace, one random stream per batch slot.
+
+    ``search(states [B, S] int16, seats [B]) -> (actions int64 [B], visits float32 [B, 6], values float32 [B, 6])``.
+    ``visits`` are the root visit counts (they sum to ``rollouts``), ``values`` the mean backed-up value of each
+    root action (0 for an action never tried, which only happens when ``rollouts < 6``).
+
+    ``rollout_policy``: optional callable ``(states [n, S] int16, seats [n] int64) -> probs [n, 6]`` (rows summing
+    to 1); when given, the searcher's rollout actions are drawn from the probabilities of the expanded leaf state
+    (evaluated once per iteration, batched over the games), see the module docstring.
+
+    The streams are derived from ``seed`` (slot ``b`` of the batch owns stream ``b``) and advance from call to
+    call, so a searcher built with the same seed and fed the same positions makes the same moves.
+    """
+
+    def __init__(
+        self,
+        rollouts: int = 75,
+        depth: int = DEFAULT_DEPTH,
+        c: float = DEFAULT_C,
+        tie_mode: str | int = "paper",
+        seed: int = 0,
+        rollout_policy=None,
+    ):
+        self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
+        self.tie_mode = _tie_mode(tie_mode)
+        if rollout_policy is not None and not callable(rollout_policy):
+            raise ValueError(f"rollout_policy: expected a callable, got {type(rollout_policy).__name__}")
+        self.rollout_policy = rollout_policy
+        self.seed = int(seed)
+        self.workspace: SearchWorkspace | None = None
+        self.rngs = np.zeros((0, 1), dtype=np.uint64)
+
+    def _prepare(self, batch: int) -> SearchWorkspace:
+        ws = self.workspace
+        if ws is None or not ws.fits(batch, self.rollouts, self.depth):
+            ws = self.workspace = SearchWorkspace(max(batch, ws.batch if ws else 0), self.rollouts, self.depth)
+        if self.rngs.shape[0] < batch:
+            fresh = make_rngs(self.seed, batch)
+            fresh[: self.rngs.shape[0]] = self.rngs  # keep the streams already in use
+            self.rngs = fresh
+        return ws
+
+    def search(self, states: np.ndarray, seats) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Search every game of the batch; see the class docstring."""
+        states = np.ascontiguousarray(states)
+        if states.ndim == 1:
+            states = states[None]
+        seats = np.ascontiguousarray(np.atleast_1d(np.asarray(seats)), dtype=np.int64)
+        _check_roots(states, seats)
+        batch = states.shape[0]
+        ws = self._prepare(batch)
+        actions = np.zeros(batch, dtype=np.int64)
+        visits = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
+        values = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
+        rngs = self.rngs[:batch]
+        if self.rollout_policy is None:
+            search_batch(
+                states,
+                seats,
+                self.rollouts,
+                self.depth,
+                self.c,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.children,
+                ws.n_children,
+                ws.visits,
+                ws.value_sum,
+                ws.path,
+                actions,
+                visits,
+                values,
+            )
+        else:
+            self._search_biased(states, seats, ws, rngs, actions, visits, values)
+        return actions, visits, values
+
+    def _search_biased(self, states, seats, ws, rngs, actions, visits, values) -> None:
+        batch = states.shape[0]
+        reset_batch_trees(ws.children, ws.n_children, ws.visits, ws.value_sum, ws.n_nodes, batch)
+        probs = np.zeros((batch, NUM_ACTIONS), dtype=np.float64)
+        for _ in range(self.rollouts):
+            descend_batch(
+                states,
+                seats,
+                self.depth,
+                self.c,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.children,
+                ws.n_children,
+                ws.visits,
+                ws.value_sum,
+                ws.n_nodes,
+                ws.path,
+                ws.path_len,
+                ws.status,
+                ws.leaf_value,
+                ws.leaf_depth,
+            )
+            need = np.flatnonzero(ws.status[:batch] == LEAF)
+            if need.size:
+                p = np.asarray(self.rollout_policy(ws.states[need].copy(), seats[need].copy()), dtype=np.float64)
+                if p.shape != (need.size, NUM_ACTIONS):
+                    raise ValueError(f"rollout_policy: expected probabilities [{need.size}, 6], got {list(p.shape)}")
+                if not np.all(np.isfinite(p)) or np.any(p < 0):
+                    raise ValueError("rollout_policy: probabilities must be finite and >= 0")
+                tot = p.sum(axis=1, keepdims=True)
+                if np.any(tot <= 0):
+                    raise ValueError("rollout_policy: every row of probabilities must have a positive sum")
+                probs[need] = p / tot
+            finish_batch(
+                seats,
+                self.depth,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.visits,
+                ws.value_sum,
+                ws.path,
+                ws.path_len,
+                ws.status,
+                ws.leaf_value,
+                ws.leaf_depth,
+                probs,
+            )
+        root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
+
+
+def uct_search(
+    state: np.ndarray,
+    seat: int,
+    rollouts: int = 75,
+    depth: int = DEFAULT_DEPTH,
+    c: float = DEFAULT_C,
+    tie_mode: str | int = "paper",
+    seed: int = 0,
+    rollout_policy=None,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
+    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy)
+    a, v, q = s.search(np.asarray(state)[None], [seat])
+    return int(a[0]), v[0], q[0]
