@@ -1,0 +1,104 @@
+"""The paper's actor-critic network (appendix of Kartal et al. 2019) as torchrl modules.
+
+Shared trunk: 4 conv layers (32 filters, 3x3, stride 1, padding 1) on the env's ``observation`` planes
+``[..., 28, 8, 8]``, then a dense layer of 128 units; two heads on the trunk's ``hidden`` output: a softmax policy
+over the 6 actions (``logits`` -> ``action``) and a linear state value (``state_value``). ``torchrl.modules.ConvNet``
+squashes any leading batch dims (``[B]``, ``[B, T]``), so the same modules serve acting and the losses.
+
+Keys: trunk ``observation -> hidden``; policy head ``hidden (+ action_mask) -> logits, action``; value head
+``hidden -> state_value``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import torch
+from tensordict.nn import InteractionType, TensorDictModule
+from torch import nn
+from torchrl.data import Categorical as CategoricalSpec
+from torchrl.modules import ActorValueOperator, ConvNet, MaskedCategorical, ProbabilisticActor, ValueOperator
+
+NUM_PLANES = 28
+BOARD = 8
+NUM_ACTIONS = 6
+
+ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh}
+
+#: the model config keys and their paper values (conf/model/paper.yaml)
+MODEL_DEFAULTS = {
+    "channels": 32,
+    "conv_layers": 4,
+    "kernel_size": 3,
+    "hidden": 128,
+    "activation": "relu",
+    "masked_actions": False,
+}
+
+
+def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The model options of ``cfg`` (a model config mapping, or None for the paper's), validated."""
+    opts = dict(MODEL_DEFAULTS)
+    for key, value in (cfg or {}).items():
+        if key == "name":
+            continue
+        if key not in MODEL_DEFAULTS:
+            raise ValueError(f"unknown model option {key!r}; expected one of {sorted(MODEL_DEFAULTS)}")
+        opts[key] = value
+    for key in ("channels", "conv_layers", "kernel_size", "hidden"):
+        if not isinstance(opts[key], int) or opts[key] < 1:
+            raise ValueError(f"model.{key} must be a positive integer, got {opts[key]!r}")
+    if opts["kernel_size"] % 2 != 1:
+        raise ValueError(f"model.kernel_size must be odd (same padding), got {opts['kernel_size']}")
+    if opts["activation"] not in ACTIVATIONS:
+        raise ValueError(f"unknown model.activation {opts['activation']!r}; expected one of {sorted(ACTIVATIONS)}")
+    opts["masked_actions"] = bool(opts["masked_actions"])
+    return opts
+
+
+def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperator:
+    """Build the paper's network as an ``ActorValueOperator`` (shared trunk, policy head, value head).
+
+    ``cfg`` holds the model options (``conf/model/paper.yaml``: channels, conv_layers, kernel_size, hidden,
+    activation, masked_actions); None gives the paper's network. The policy samples by default
+    (``InteractionType.RANDOM``); under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` it acts greedily.
+    With ``masked_actions`` the policy is a ``MaskedCategorical`` reading the env's ``action_mask``.
+
+    Use ``.get_policy_operator()`` / ``.get_value_operator()`` for the full actor / critic and
+    ``.get_policy_head()`` / ``.get_value_head()`` for the heads that read ``hidden``.
+    """
+    opts = model_options(cfg)
+    act = ACTIVATIONS[opts["activation"]]
+    conv = ConvNet(
+        in_features=NUM_PLANES,
+        num_cells=[opts["channels"]] * opts["conv_layers"],
+        kernel_sizes=opts["kernel_size"],
+        strides=1,
+        paddings=opts["kernel_size"] // 2,
+        activation_class=act,
+    )
+    trunk = nn.Sequential(conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
+    common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
+    logits = TensorDictModule(nn.Linear(opts["hidden"], NUM_ACTIONS), in_keys=["hidden"], out_keys=["logits"])
+    if opts["masked_actions"]:
+        dist_keys: Any = {"logits": "logits", "mask": "action_mask"}
+        dist_class: Any = MaskedCategorical
+    else:
+        dist_keys, dist_class = ["logits"], torch.distributions.Categorical
+    policy_head = ProbabilisticActor(
+        logits,
+        in_keys=dist_keys,
+        out_keys=["action"],
+        spec=CategoricalSpec(NUM_ACTIONS),
+        distribution_class=dist_class,
+        default_interaction_type=InteractionType.RANDOM,
+        return_log_prob=False,
+    )
+    value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
+    return ActorValueOperator(common, policy_head, value_head)
+
+
+def num_parameters(model: nn.Module) -> int:
+    """The number of scalar parameters of ``model``."""
+    return sum(p.numel() for p in model.parameters())

@@ -1,0 +1,166 @@
+"""The A3C / PI-A3C objective of one worker update, from torchrl parts.
+
+``L = lambda_pi L_pi + lambda_v L_v - lambda_H H  (+ lambda_PI L_PI on demonstrator workers)``: the first three
+terms are torchrl's ``A2CLoss`` (``loss_objective``, ``loss_critic`` with the ``l2`` distance, ``loss_entropy``),
+the advantages and value targets are torchrl's ``TD1Estimator`` (the bootstrapped n-step return inside each t_max
+window: the first step of a window gets a t_max-step return, the last a 1-step return, and a termination inside
+the window cuts the sum), and the imitation term is :class:`PlannerImitationLoss`.
+
+The shared trunk runs **once** per update: :func:`a3c_loss` writes ``hidden`` (with its graph) into the batch,
+and the losses are built on the heads that read ``hidden``. ``A2CLoss`` on the full actor and critic would run the
+trunk twice for the loss and twice more for the estimator (``tests/train/test_losses.py`` checks that both give
+the same gradients). The values at ``t+1`` come from the same forward pass (the window's next step), so only the
+window's last next-observation (and next-observations of truncated steps, whose next state is not the following
+row) cost an extra no-grad trunk pass.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.modules import ActorValueOperator
+from torchrl.objectives import A2CLoss
+from torchrl.objectives.value import TD1Estimator
+
+from .imitation import PlannerImitationLoss
+
+#: the loss options (conf/algo/pi_a3c.yaml) and the paper's values
+LOSS_DEFAULTS = {
+    "gamma": 0.999,
+    "value_coeff": 0.5,
+    "policy_coeff": 1.0,
+    "entropy_coeff": 0.01,
+    "imitation_coeff": 1.0,
+    "critic_loss": "l2",
+    "a3c_loss_on_demo": True,
+}
+
+
+@dataclass
+class A3CLosses:
+    """The pieces of one worker's objective (built by :func:`make_a3c_losses`)."""
+
+    trunk: TensorDictModule
+    value_head: TensorDictModule
+    a2c: A2CLoss
+    estimator: TD1Estimator
+    imitation: PlannerImitationLoss
+    policy_coeff: float
+    a3c_loss_on_demo: bool
+
+
+def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The loss options of ``cfg`` (an algo config mapping; unknown keys are ignored), validated."""
+    opts = {k: (cfg or {}).get(k, v) for k, v in LOSS_DEFAULTS.items()}
+    if not 0.0 <= float(opts["gamma"]) <= 1.0:
+        raise ValueError(f"algo.gamma must be in [0, 1], got {opts['gamma']}")
+    for key in ("value_coeff", "policy_coeff", "entropy_coeff", "imitation_coeff"):
+        if float(opts[key]) < 0:
+            raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
+    if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
+        raise ValueError(f"algo.critic_loss must be l2 | l1 | smooth_l1, got {opts['critic_loss']!r}")
+    return opts
+
+
+def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = None) -> A3CLosses:
+    """Build the A3C + planner-imitation losses on ``model`` (from :func:`pomrl.models.make_actor_critic`).
+
+    ``cfg`` holds the loss options (gamma, value_coeff, policy_coeff, entropy_coeff, imitation_coeff,
+    critic_loss, a3c_loss_on_demo); missing ones take the paper's values.
+    """
+    opts = loss_options(cfg)
+    policy_head, value_head = model.get_policy_head(), model.get_value_head()
+    a2c = A2CLoss(
+        policy_head,
+        value_head,
+        entropy_coeff=float(opts["entropy_coeff"]),
+        critic_coeff=float(opts["value_coeff"]),
+        loss_critic_type=opts["critic_loss"],
+    )
+    estimator = TD1Estimator(gamma=float(opts["gamma"]), value_network=None)
+    imitation = PlannerImitationLoss(policy_head, coeff=float(opts["imitation_coeff"]))
+    return A3CLosses(
+        trunk=model.module[0],
+        value_head=value_head,
+        a2c=a2c,
+        estimator=estimator,
+        imitation=imitation,
+        policy_coeff=float(opts["policy_coeff"]),
+        a3c_loss_on_demo=bool(opts["a3c_loss_on_demo"]),
+    )
+
+
+def next_state_values(losses: A3CLosses, batch: TensorDictBase, values: torch.Tensor) -> torch.Tensor:
+    """``V(s_{t+1})`` for every step of a ``[B, T]`` window, detached.
+
+    ``values`` are ``V(s_t)`` ``[B, T, 1]``. Inside the window ``V(s_{t+1})`` is the next row's value unless the
+    episode ended at ``t``; the window's last step and truncated steps (done, not terminated) are evaluated on
+    their ``("next", "observation")``; terminated steps get 0 (the estimator ignores them anyway).
+    """
+    done = batch.get(("next", "done"))
+    terminated = batch.get(("next", "terminated"))
+    next_values = torch.zeros_like(values)
+    next_values[:, :-1] = values[:, 1:]
+    need = done & ~terminated
+    need[:, -1] = ~terminated[:, -1]
+    next_values = torch.where(done & terminated, torch.zeros_like(next_values), next_values)
+    rows = need.squeeze(-1)
+    if rows.any():
+        nxt = batch.get("next")[rows].select(*losses.trunk.in_keys).copy()
+        with torch.no_grad():
+            nxt = losses.value_head(losses.trunk(nxt))
+        next_values[rows] = nxt.get("state_value")
+    return next_values.detach()
+
+
+def a3c_loss(losses: A3CLosses, batch: TensorDictBase, *, is_demo: bool) -> tuple[torch.Tensor, dict[str, float]]:
+    """The total loss of one update on a ``[B, T]`` window (time last) and its logged parts.
+
+    Non-demonstrator workers: the A3C terms. Demonstrator workers (``is_demo``): the imitation term on
+    ``expert_action``, plus the A3C terms when ``a3c_loss_on_demo`` (paper: yes). Returns ``(loss, logs)`` where
+    ``logs`` maps ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy`` and, on
+    demonstrators, ``imitation``, ``imitation_agreement`` to floats.
+    """
+    if batch.batch_dims != 2:
+        raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
+    batch = losses.trunk(batch.copy())
+    logs: dict[str, float] = {}
+    total = torch.zeros(())
+    if not is_demo or losses.a3c_loss_on_demo:
+        with torch.no_grad():
+            values = losses.value_head(batch.select("hidden").copy()).get("state_value")
+        targets = TensorDict(
+            {
+                "state_value": values,
+                "next": {
+                    "state_value": next_state_values(losses, batch, values),
+                    "reward": batch.get(("next", "reward")),
+                    "done": batch.get(("next", "done")),
+                    "terminated": batch.get(("next", "terminated")),
+                },
+            },
+            batch_size=batch.batch_size,
+        )
+        losses.estimator(targets)
+        batch.set("advantage", targets.get("advantage"))
+        batch.set("value_target", targets.get("value_target"))
+        out = losses.a2c(batch)
+        total = losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+        logs.update(
+            objective=out["loss_objective"].item(),
+            critic=out["loss_critic"].item(),
+            entropy_bonus=out["loss_entropy"].item(),
+            entropy=out["entropy"].item(),
+        )
+    if is_demo:
+        out = losses.imitation(batch)
+        total = total + out["loss_imitation"]
+        logs.update(
+            imitation=out["loss_imitation"].item(), imitation_agreement=out["imitation_agreement"].item()
+        )
+    return total, logs
