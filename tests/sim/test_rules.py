@@ -324,3 +324,19 @@ def test_bomb_timeline_and_flame_lifetime():
     assert bombs(s) == [] and agent(s, 0)["ammo"] == 1 and board(s)[1, 1] == FLAMES
     assert _burn_out(s) == 3  # visible after steps 10, 11, 12; gone at the start of step 13
     assert agent(s, 0)["is_alive"]
+
+
+def test_a_full_bomb_list_raises_instead_of_corrupting():
+    from pomrl.sim.constants import MAX_BOMBS
+
+    cells = [(r, c) for r in range(8) for c in range(8) if (r, c) not in {(0, 0), (7, 7)}][:MAX_BOMBS]
+    lines = [". " * 8] * 8
+    text = "\n".join(lines) + "\nagent0 pos=0,0 ammo=1\nagent1 pos=7,7\n"
+    text += "\n".join(f"bomb {r},{c} life=9" for r, c in cells)
+    s = parse(text)
+    assert s[OFF_NBOMBS] == MAX_BOMBS
+    before = s.copy()
+    step(s.copy(), STOP, STOP)  # a full list is fine as long as nothing is added
+    with pytest.raises(OverflowError, match="bomb list full"):
+        step(s, BOMB, STOP)
+    assert np.array_equal(s, before)  # raised before anything changed

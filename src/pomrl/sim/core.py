@@ -102,6 +102,25 @@ def _target(cell, d):
 
 
 @njit(cache=True)
+def _check_bomb_capacity(s, a0, a1):
+    """Raise before anything changes if this step would lay more bombs than the list holds."""
+    nb = s[OFF_NBOMBS]
+    for aid in range(2):
+        ao = OFF_AGENTS + aid * AGENT_FIELDS
+        if (a0 if aid == 0 else a1) != 5 or s[ao + A_ALIVE] == 0 or s[ao + A_AMMO] <= 0:
+            continue
+        p = s[ao + A_ROW] * N + s[ao + A_COL]
+        free = True
+        for k in range(nb):
+            if s[OFF_BOMBS + k * BOMB_FIELDS + B_ROW] * N + s[OFF_BOMBS + k * BOMB_FIELDS + B_COL] == p:
+                free = False
+        if free:
+            nb += 1
+    if nb > MAX_BOMBS:
+        raise OverflowError("bomb list full (MAX_BOMBS): the state is left unchanged")
+
+
+@njit(cache=True)
 def step_ws(s, a0, a1, ws):
     """Advance state ``s`` by one step with actions ``a0`` (agent 0) and ``a1`` (agent 1), in place.
 
@@ -112,6 +131,8 @@ def step_ws(s, a0, a1, ws):
     items = s[OFF_ITEMS : OFF_ITEMS + NCELLS]
     flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
     bombs = s[OFF_BOMBS : OFF_BOMBS + MAX_BOMBS * BOMB_FIELDS]
+    if s[OFF_NBOMBS] >= MAX_BOMBS - 1:
+        _check_bomb_capacity(s, a0, a1)
 
     # ---- 6.1 flames burn down (per cell; exact, see constants) ----
     if s[OFF_NFLAMES] > 0:
@@ -168,8 +189,6 @@ def step_ws(s, a0, a1, ws):
                     free = False
                     break
             if free and s[ao + A_AMMO] > 0:
-                if nb >= MAX_BOMBS:
-                    raise OverflowError("bomb list full (MAX_BOMBS)")
                 s[ao + A_AMMO] -= 1
                 bo = nb * BOMB_FIELDS
                 bombs[bo + B_ROW] = p // N
@@ -475,6 +494,8 @@ def step_ws(s, a0, a1, ws):
                     for f in range(BOMB_FIELDS):
                         bombs[wo + f] = bombs[bo + f]
                 w += 1
+            for f in range(w * BOMB_FIELDS, nb * BOMB_FIELDS):
+                bombs[f] = 0  # freed slots are zero, so equal games have equal state vectors
             nb = w
             s[OFF_NBOMBS] = nb
             for k in range(nb):
