@@ -1,0 +1,146 @@
+"""The UCT demonstrator as a TorchRL policy: a pure function of the TensorDict's game state.
+
+``UCTDemonstrator`` reads ``state`` (int16 ``[B, S]``) and ``seat`` (int64 ``[B]``), runs one UCT search per game
+(:class:`pomrl.mcts.uct.UCTSearch`) and writes ``action`` and ``expert_action`` (int64 ``[B]``), ``mcts_visits``
+(float32 ``[B, 6]``, root visit counts summing to ``rollouts``) and ``mcts_values`` (float32 ``[B, 6]``, mean value
+of each root action from the searcher's view). With an ``actor`` it first runs the actor on the TensorDict (so its
+logits / log-probs are there for the imitation loss and for logging), keeps the actor's own sampled action under
+``actor_action``, and then overwrites ``action`` with the planner's move.
+
+Network-biased rollouts (PI-A3C-NN): ``rollout_policy`` is a callable ``(states [n, S] int16, seats [n] int64) ->
+probs [n, 6]`` (numpy or torch). The search calls it once per iteration on the batch of leaf states just expanded
+(one call with up to ``B`` states), and the searcher's actions in that iteration's rollout are drawn from those
+probabilities; the opponent stays uniformly random. :func:`make_network_rollout_policy` builds such a callable
+from a policy network (features from :mod:`pomrl.features`, softmax of its logits).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from ..sim.constants import A_AMMO, A_BLAST, A_KICK, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS
+from .uct import DEFAULT_C, DEFAULT_DEPTH, UCTSearch
+
+OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values"]
+
+
+class UCTDemonstrator(TensorDictModuleBase):
+    """Behaviour policy of a demonstrator worker: UCT on ``td["state"]`` for the player ``td["seat"]``.
+
+    Args: ``rollouts`` (iterations per move; paper 75 or 150), ``depth`` (max depth from the root; paper 25),
+    ``c`` (UCB1 constant; paper sqrt(2)), ``tie_mode`` (``paper`` | ``reference``, the reward the search backs up
+    for ties), ``seed`` (the search streams; slot ``b`` of the batch owns stream ``b``), ``rollout_policy``
+    (optional, see the module docstring), ``actor`` (optional TensorDictModule run first).
+    """
+
+    def __init__(
+        self,
+        rollouts: int = 75,
+        depth: int = DEFAULT_DEPTH,
+        c: float = DEFAULT_C,
+        tie_mode: str = "paper",
+        seed: int = 0,
+        rollout_policy: Callable | None = None,
+        actor: TensorDictModuleBase | None = None,
+    ):
+        super().__init__()
+        self.search = UCTSearch(rollouts, depth, c, tie_mode, seed, _numpy_policy(rollout_policy))
+        self.actor = actor
+        self.in_keys = ["state", "seat"] + [k for k in (actor.in_keys if actor is not None else []) if k != "state"]
+        extra = [k for k in (actor.out_keys if actor is not None else []) if k not in OUT_KEYS]
+        self.out_keys = list(OUT_KEYS) + (["actor_action"] if actor is not None else []) + extra
+
+    @torch.no_grad()
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        for key in ("state", "seat"):
+            if key not in td.keys():
+                raise ValueError(f"UCTDemonstrator: the TensorDict has no {key!r} key")
+        if self.actor is not None:
+            td = self.actor(td)
+            if "action" in td.keys():
+                td.set("actor_action", td.get("action").clone())
+        state = td.get("state")
+        seat = td.get("seat")
+        unbatched = state.ndim == 1
+        states = state.reshape(-1, state.shape[-1]).cpu().numpy()
+        seats = seat.reshape(-1).cpu().numpy().astype(np.int64)
+        actions, visits, values = self.search.search(states, seats)
+        shape = state.shape[:-1] if not unbatched else ()
+        device = state.device
+        a = torch.from_numpy(actions).to(device).reshape(shape)
+        td.set("action", a)
+        td.set("expert_action", a.clone())
+        td.set("mcts_visits", torch.from_numpy(visits).to(device).reshape(*shape, NUM_ACTIONS))
+        td.set("mcts_values", torch.from_numpy(values).to(device).reshape(*shape, NUM_ACTIONS))
+        return td
+
+
+def _numpy_policy(policy: Callable | None) -> Callable | None:
+    """Wrap a rollout policy so that torch outputs come back as numpy."""
+    if policy is None:
+        return None
+    if not callable(policy):
+        raise ValueError(f"rollout_policy: expected a callable, got {type(policy).__name__}")
+
+    def wrapped(states: np.ndarray, seats: np.ndarray) -> np.ndarray:
+        p = policy(states, seats)
+        if isinstance(p, torch.Tensor):
+            p = p.detach().cpu().numpy()
+        return np.asarray(p, dtype=np.float64)
+
+    return wrapped
+
+
+def exact_trackers(states: np.ndarray, seats: np.ndarray) -> np.ndarray:
+    """Feature trackers that know the enemy's true ammo, blast strength and kick (the planner sees the full
+    state, and a leaf state deep in the search has no observation history to track them from)."""
+    from ..features.planes import T_AMMO, T_BLAST, T_EXTRA_BOMBS, T_KICK, TRACKER_SIZE
+
+    out = np.zeros((states.shape[0], TRACKER_SIZE), dtype=np.int16)
+    eo = OFF_AGENTS + (1 - seats.astype(np.int64)) * AGENT_FIELDS
+    rows = np.arange(states.shape[0])
+    out[:, T_AMMO] = states[rows, eo + A_AMMO]
+    out[:, T_BLAST] = states[rows, eo + A_BLAST]
+    out[:, T_KICK] = states[rows, eo + A_KICK]
+    out[:, T_EXTRA_BOMBS] = 0
+    return out
+
+
+def make_network_rollout_policy(
+    module: TensorDictModuleBase,
+    obs_key: str = "observation",
+    logits_key: str = "logits",
+    mask_key: str | None = "action_mask",
+    temperature: float = 1.0,
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """A ``rollout_policy`` from a policy network: featurize the leaf states for their seat (28 planes,
+    :func:`exact_trackers`), run ``module`` (reads ``obs_key`` [+ ``mask_key``], writes ``logits_key``), and return
+    ``softmax(logits / temperature)`` with illegal actions (the feature mask) at probability 0."""
+    from ..features import action_mask_batch, featurize_batch, new_planes
+
+    if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
+        raise ValueError(f"temperature: expected a number > 0, got {temperature!r}")
+
+    @torch.no_grad()
+    def policy(states: np.ndarray, seats: np.ndarray) -> np.ndarray:
+        n = states.shape[0]
+        planes = new_planes(n)
+        featurize_batch(states, exact_trackers(states, seats), seats, planes)
+        mask = np.zeros((n, NUM_ACTIONS), dtype=np.bool_)
+        action_mask_batch(states, seats, mask)
+        mask[~mask.any(axis=1)] = True
+        data = {obs_key: torch.from_numpy(planes)}
+        if mask_key is not None:
+            data[mask_key] = torch.from_numpy(mask)
+        td = module(TensorDict(data, batch_size=[n]))
+        logits = td.get(logits_key).float() / temperature
+        logits = logits.masked_fill(~torch.from_numpy(mask), float("-inf"))
+        return torch.softmax(logits, dim=-1).numpy()
+
+    return policy

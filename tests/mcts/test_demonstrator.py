@@ -1,0 +1,145 @@
+"""UCTDemonstrator: TensorDict keys, shapes and dtypes, the actor wrap, network-biased rollouts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.modules import ProbabilisticActor
+
+from pomrl.mcts import UCTDemonstrator, UCTSearch
+from pomrl.mcts.demonstrator import exact_trackers, make_network_rollout_policy
+from pomrl.sim.constants import A_AMMO, A_BLAST, AGENT_FIELDS, OFF_AGENTS, STATE_SIZE
+from pomrl.sim.core import new_state, step
+from pomrl.sim.generate import reset
+from pomrl.sim.rng import make_rng
+
+
+def _states(n: int, seed: int = 0, steps: int = 6) -> np.ndarray:
+    out = np.zeros((n, STATE_SIZE), dtype=np.int16)
+    for b in range(n):
+        s = new_state()
+        reset(s, make_rng(seed + b), 1)
+        for _ in range(steps):
+            step(s, 0, 0)
+        out[b] = s
+    return out
+
+
+def _td(n: int = 4) -> TensorDict:
+    return TensorDict(
+        {
+            "state": torch.from_numpy(_states(n)),
+            "seat": torch.arange(n, dtype=torch.int64) % 2,
+            "observation": torch.zeros(n, 28, 8, 8),
+        },
+        batch_size=[n],
+    )
+
+
+def _logits_module() -> TensorDictModule:
+    torch.manual_seed(0)
+    net = nn.Sequential(nn.Flatten(), nn.Linear(28 * 64, 6))
+    return TensorDictModule(net, in_keys=["observation"], out_keys=["logits"])
+
+
+def test_keys_shapes_and_dtypes():
+    demo = UCTDemonstrator(rollouts=40, seed=3)
+    td = demo(_td(4))
+    assert td["action"].shape == (4,) and td["action"].dtype == torch.int64
+    assert torch.equal(td["action"], td["expert_action"])
+    for key in ("mcts_visits", "mcts_values"):
+        assert td[key].shape == (4, 6) and td[key].dtype == torch.float32
+    assert torch.all(td["mcts_visits"].sum(-1) == 40)
+    chosen = td["mcts_visits"].gather(-1, td["action"][:, None]).squeeze(-1)
+    assert torch.all(chosen == td["mcts_visits"].max(-1).values)  # the robust child
+    assert demo.in_keys == ["state", "seat"]
+    assert demo.out_keys == ["action", "expert_action", "mcts_visits", "mcts_values"]
+
+
+def test_same_as_the_searcher_and_reproducible():
+    td = _td(3)
+    a = UCTDemonstrator(rollouts=75, seed=9)(td.clone())
+    b = UCTDemonstrator(rollouts=75, seed=9)(td.clone())
+    assert torch.equal(a["mcts_visits"], b["mcts_visits"]) and torch.equal(a["action"], b["action"])
+    acts, visits, values = UCTSearch(75, seed=9).search(td["state"].numpy(), td["seat"].numpy())
+    assert np.array_equal(a["action"].numpy(), acts) and np.array_equal(a["mcts_values"].numpy(), values)
+
+
+def test_unbatched_td():
+    td = _td(1)[0]
+    out = UCTDemonstrator(rollouts=20)(td)
+    assert out["action"].shape == () and out["mcts_visits"].shape == (6,)
+
+
+def test_missing_key_is_a_value_error():
+    td = _td(2)
+    del td["seat"]
+    with pytest.raises(ValueError, match="seat"):
+        UCTDemonstrator(rollouts=10)(td)
+
+
+def test_wraps_an_actor():
+    actor = ProbabilisticActor(
+        _logits_module(),
+        in_keys=["logits"],
+        out_keys=["action"],
+        distribution_class=torch.distributions.Categorical,
+        return_log_prob=True,
+    )
+    demo = UCTDemonstrator(rollouts=30, actor=actor)
+    assert "observation" in demo.in_keys and "logits" in demo.out_keys and "actor_action" in demo.out_keys
+    td = demo(_td(4))
+    assert td["logits"].shape == (4, 6) and "action_log_prob" in td.keys()
+    assert td["actor_action"].shape == (4,)
+    assert torch.equal(td["action"], td["expert_action"])
+    assert torch.all(td["mcts_visits"].sum(-1) == 30)
+
+
+def test_exact_trackers_read_the_enemy_from_the_state():
+    st = _states(2)
+    st[0, OFF_AGENTS + AGENT_FIELDS + A_AMMO] = 3
+    st[1, OFF_AGENTS + A_BLAST] = 5
+    tr = exact_trackers(st, np.array([0, 1]))
+    from pomrl.features.planes import T_AMMO, T_BLAST
+
+    assert tr[0, T_AMMO] == 3 and tr[1, T_BLAST] == 5
+
+
+def test_network_biased_rollouts():
+    policy = make_network_rollout_policy(_logits_module())
+    st = _states(5)
+    seats = np.array([0, 1, 0, 1, 0])
+    p = policy(st, seats)
+    assert p.shape == (5, 6) and np.allclose(p.sum(1), 1.0)
+    # masked (pointless) actions get probability 0: in the start corner two moves hit the board edge
+    from pomrl.features import action_mask_batch
+
+    mask = np.zeros((5, 6), dtype=np.bool_)
+    action_mask_batch(st, seats, mask)
+    assert np.all(p[~mask] == 0.0) and np.all(p[mask] > 0.0)
+    calls = []
+
+    def counting(states, seats_):
+        calls.append(states.shape[0])
+        return policy(states, seats_)
+
+    demo = UCTDemonstrator(rollouts=25, seed=1, rollout_policy=counting)
+    td = demo(_td(3))
+    assert torch.all(td["mcts_visits"].sum(-1) == 25)
+    assert 0 < len(calls) <= 25 and max(calls) <= 3  # one batched call per iteration at most
+    with pytest.raises(ValueError, match="temperature"):
+        make_network_rollout_policy(_logits_module(), temperature=0)
+
+
+def test_with_the_env():
+    """The demonstrator as the policy of a MiniPommermanEnv rollout (skipped until the env room lands)."""
+    envs = pytest.importorskip("pomrl.envs")
+    env = envs.MiniPommermanEnv(num_envs=2, opponent="static", seed=0)
+    demo = UCTDemonstrator(rollouts=20, seed=0)
+    roll = env.rollout(5, demo, break_when_any_done=False)
+    assert roll["expert_action"].shape == (2, 5) and roll["mcts_visits"].shape == (2, 5, 6)
+    assert torch.all(roll["mcts_visits"].sum(-1) == 20)
