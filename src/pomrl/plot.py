@@ -1,0 +1,173 @@
+"""Learning curves like the paper's figures: ``python -m pomrl.plot run=<sweep dir>`` (``make plot RUN=...``).
+
+Finds every ``metrics.csv`` under ``run``; runs whose paths differ only in their ``seed=...`` folder are seeds of
+one variant. For each variant the curve is the mean over seeds (bold line) with the standard deviation as a shaded
+band, against frames and against wall time, each seed interpolated onto a common grid up to the shortest seed's
+end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the plot was drawn from) into ``out``.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def find_runs(root: Path) -> dict[str, list[Path]]:
+    """{variant label: [metrics.csv of each seed]} under ``root``."""
+    runs: dict[str, list[Path]] = {}
+    for f in sorted(root.rglob("metrics.csv")):
+        rel = f.parent.relative_to(root)
+        parts = [p for p in rel.parts if not re.fullmatch(r"seed=\d+", p)]
+        label = "/".join(parts) if parts else (root.name or "run")
+        label = label.replace("cell=", "")
+        runs.setdefault(label, []).append(f)
+    return runs
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The numeric columns of one metrics.csv (empty cells become NaN)."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return {}
+    out = {}
+    for k in rows[0]:
+        vals = []
+        for r in rows:
+            try:
+                vals.append(float(r[k]) if r[k] not in ("", None) else np.nan)
+            except ValueError:
+                vals.append(np.nan)
+        out[k] = np.asarray(vals)
+    return out
+
+
+def _smooth(y: np.ndarray, w: int) -> np.ndarray:
+    if w <= 1 or len(y) < w:
+        return y
+    k = np.ones(w) / w
+    ys = np.convolve(np.nan_to_num(y, nan=np.nanmean(y) if np.isfinite(y).any() else 0.0), k, mode="valid")
+    return np.concatenate([y[: w - 1], ys])
+
+
+def aggregate(files: list[Path], metric: str, x: str, points: int, smooth: int):
+    """(grid, mean, std, n_seeds) of ``metric`` against column ``x`` over the seeds in ``files``."""
+    curves = []
+    for f in files:
+        d = read_csv(f)
+        if metric not in d or x not in d:
+            continue
+        ok = np.isfinite(d[metric]) & np.isfinite(d[x])
+        if ok.sum() < 2:
+            continue
+        curves.append((d[x][ok], _smooth(d[metric][ok], smooth)))
+    if not curves:
+        return None
+    end = min(c[0][-1] for c in curves)
+    start = max(c[0][0] for c in curves)
+    grid = np.linspace(start, end, points)
+    ys = np.stack([np.interp(grid, cx, cy) for cx, cy in curves])
+    return grid, ys.mean(0), ys.std(0), len(curves)
+
+
+def plot(
+    root: Path,
+    out: Path,
+    metric: str = "train/reward_mean",
+    points: int = 200,
+    smooth: int = 1,
+    title: str | None = None,
+) -> tuple[Path, Path]:
+    """Draw the curves of every variant under ``root``; returns (png path, csv path)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = find_runs(root)
+    if not runs:
+        raise ValueError(f"run: no metrics.csv under {root}")
+    out.mkdir(parents=True, exist_ok=True)
+    axes_spec = [("frames", "frames"), ("wall_s", "wall time (minutes)")]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    table = []
+    for label, files in runs.items():
+        color = None
+        for ax, (x, xlabel) in zip(axes, axes_spec):
+            agg = aggregate(files, metric, x, points, smooth)
+            if agg is None:
+                continue
+            grid, mean, std, n = agg
+            gx = grid / 60 if x == "wall_s" else grid
+            (line,) = ax.plot(gx, mean, lw=2.2, color=color, label=f"{label} (n={n})")
+            color = line.get_color()
+            ax.fill_between(gx, mean - std, mean + std, color=color, alpha=0.2, lw=0)
+            ax.set_xlabel(xlabel)
+            for g, m, sd in zip(grid, mean, std):
+                table.append({"variant": label, "x": x, "value": g, "mean": m, "std": sd, "seeds": n})
+    if not table:
+        raise ValueError(f"metric: no run under {root} has the columns {metric!r}, 'frames' and 'wall_s'")
+    for ax in axes:
+        ax.set_ylabel(metric)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="lower right")
+    fig.suptitle(title or root.name)
+    fig.tight_layout()
+    png, csv_path = out / "curves.png", out / "curves.csv"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["variant", "x", "value", "mean", "std", "seeds"])
+        w.writeheader()
+        w.writerows(table)
+    return png, csv_path
+
+
+USAGE = """usage: python -m pomrl.plot run=DIR [metric=COLUMN] [smooth=N] [points=N] [out=DIR] [title=TEXT]
+
+  run     a sweep directory (multirun/...) or a run directory holding */metrics.csv (required)
+  metric  the CSV column to plot (default train/reward_mean: the model-free workers' mean episodic reward)
+  smooth  moving-average window over log rows before aggregating (default 1 = none)
+  points  grid points for aggregating seeds (default 200)
+  out     output directory (default RUN/plots)
+  title   figure title (default the run directory's name)"""
+
+
+def parse_args(argv: list[str]) -> dict:
+    """``key=value`` arguments (the same form as the Hydra entry points)."""
+    opts = {"metric": "train/reward_mean", "smooth": "1", "points": "200", "out": None, "title": None, "run": None}
+    for a in argv:
+        if a in ("-h", "--help"):
+            print(USAGE)
+            sys.exit(0)
+        k, sep, v = a.partition("=")
+        if not sep or k not in opts:
+            sys.exit(f"plot: unknown argument {a!r} (expected key=value with key in {', '.join(opts)})")
+        opts[k] = v
+    if not opts["run"]:
+        sys.exit("plot: run=DIR is required (a sweep or run directory)")
+    for k in ("smooth", "points"):
+        if not opts[k].isdigit() or int(opts[k]) < 1:
+            sys.exit(f"plot: {k} must be a positive integer, got {opts[k]!r}")
+    return opts
+
+
+def main(argv: list[str] | None = None) -> None:
+    o = parse_args(sys.argv[1:] if argv is None else argv)
+    root = Path(o["run"])
+    if not root.is_dir():
+        sys.exit(f"plot: run: {root} is not a directory")
+    out = Path(o["out"]) if o["out"] else root / "plots"
+    try:
+        png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"])
+    except ValueError as e:
+        sys.exit(f"plot: {e}")
+    print(f"plot: {png} (data: {csv_path})")
+
+
+if __name__ == "__main__":
+    main()
