@@ -1,0 +1,45 @@
+"""pomrl.plot: seeds of a variant are aggregated into mean and std on a common grid."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from pomrl.plot import find_runs, main, plot
+
+
+def write_run(d, rewards, wall_step=2.0):
+    d.mkdir(parents=True)
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frames", "episodes", "wall_s", "train/reward_mean"])
+        for i, r in enumerate(rewards):
+            w.writerow([i * 100, i, i * wall_step, r])
+
+
+def test_seeds_are_grouped_and_averaged(tmp_path):
+    write_run(tmp_path / "cell=a" / "seed=0", [0.0, 0.2, 0.4, 0.6])
+    write_run(tmp_path / "cell=a" / "seed=1", [0.0, 0.4, 0.8, 1.0])
+    write_run(tmp_path / "cell=b" / "seed=0", [-1.0, -1.0, -1.0, -1.0])
+    runs = find_runs(tmp_path)
+    assert sorted(runs) == ["a", "b"] and len(runs["a"]) == 2
+    png, data = plot(tmp_path, tmp_path / "plots", points=4)
+    assert png.stat().st_size > 10_000
+    rows = list(csv.DictReader(open(data)))
+    a = [r for r in rows if r["variant"] == "a" and r["x"] == "frames"]
+    assert [float(r["value"]) for r in a] == [0, 100, 200, 300]
+    assert np.allclose([float(r["mean"]) for r in a], [0.0, 0.3, 0.6, 0.8])
+    assert np.allclose([float(r["std"]) for r in a], [0.0, 0.1, 0.2, 0.2])
+    b = [r for r in rows if r["variant"] == "b" and r["x"] == "wall_s"]
+    assert all(float(r["mean"]) == -1.0 and r["seeds"] == "1" for r in b)
+
+
+def test_bad_arguments_give_one_line_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit, match="is not a directory"):
+        main([f"run={tmp_path / 'missing'}"])
+    with pytest.raises(SystemExit, match="no metrics.csv"):
+        main([f"run={tmp_path}"])
+    with pytest.raises(SystemExit, match="unknown argument"):
+        main([f"run={tmp_path}", "colour=red"])
