@@ -1,0 +1,91 @@
+"""Env throughput: ``python -m pomrl.bench --only env`` (one torch thread, one core).
+
+* ``env_frames_per_s_b1`` / ``env_frames_per_s_b64``: frames (game steps) per second through
+  ``MiniPommermanEnv.step_and_maybe_reset`` with uniform random learner actions against the static opponent,
+  finished games reset on the fly (torchrl's partial reset). Actions are drawn up front, outside the timing.
+* ``env_raw_frames_per_s_b64`` (and ``_b1``): the same games (same seeds, same actions) through the compiled core
+  alone (:func:`pomrl.envs.games.step_games_nb` + :func:`~pomrl.envs.games.reset_games_nb`, i.e. sim step,
+  opponent, rewards, trackers, features and mask, into preallocated buffers): what the env costs without torchrl.
+* ``env_overhead_ratio_b64``: raw frames/s over env frames/s at B=64.
+
+Each figure is the median over repeats.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+from .games import make_games, new_outputs, reset_games_nb, step_games_nb
+from .mini_pommerman import MiniPommermanEnv
+
+
+def _raw_loop(B: int, actions: np.ndarray) -> float:
+    """Seconds for ``len(actions)`` batched steps (with resets of finished games) through the compiled core."""
+    g = make_games(B, "static", "random_corners", "paper", "random", seed=0)
+    out = new_outputs(B)
+    ones = np.ones(B, dtype=np.bool_)
+
+    def reset(mask):
+        reset_games_nb(
+            mask, g.start_mode, g.learner_seat, g.states, g.seats, g.board_rngs, g.seat_rngs, g.opp_mems,
+            g.trackers, g.ep_return, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
+            out.outcome, out.suicide,
+        )  # fmt: skip
+
+    reset(ones)
+    t0 = time.perf_counter()
+    for t in range(actions.shape[0]):
+        step_games_nb(
+            actions[t], g.opp_kind, g.tie_mode, g.states, g.scratch, g.seats, g.opp_mems, g.opp_rngs, g.trackers,
+            g.ep_return, g.ws, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
+            out.outcome, out.suicide,
+        )  # fmt: skip
+        d = out.done[:, 0]
+        if d.any():
+            reset(d.copy())
+    return time.perf_counter() - t0
+
+
+def _env_loop(B: int, actions: torch.Tensor) -> float:
+    """Seconds for ``len(actions)`` calls of ``env.step_and_maybe_reset``."""
+    env = MiniPommermanEnv(num_envs=B, opponent="static", seed=0)
+    td = env.reset()
+    t0 = time.perf_counter()
+    for t in range(actions.shape[0]):
+        td.set("action", actions[t])
+        _, td = env.step_and_maybe_reset(td)
+    return time.perf_counter() - t0
+
+
+def measure(B: int, steps: int, repeats: int) -> tuple[float, float]:
+    """(env frames/s, raw frames/s) at batch ``B``: medians over ``repeats`` runs of ``steps`` batched steps."""
+    rng = np.random.default_rng(B)
+    acts = rng.integers(0, 6, size=(steps, B), dtype=np.int64)
+    acts_t = torch.from_numpy(acts)
+    _raw_loop(B, acts[:20])  # warm up (compilation)
+    _env_loop(B, acts_t[:20])
+    raw = [steps * B / _raw_loop(B, acts) for _ in range(repeats)]
+    env = [steps * B / _env_loop(B, acts_t) for _ in range(repeats)]
+    return float(np.median(env)), float(np.median(raw))
+
+
+def run(quick: bool = False) -> dict:
+    """The env figures (see the module docstring)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        repeats = 3 if quick else 7
+        env1, raw1 = measure(1, 500 if quick else 5000, repeats)
+        env64, raw64 = measure(64, 100 if quick else 1000, repeats)
+    finally:
+        torch.set_num_threads(threads)
+    return {
+        "env_frames_per_s_b1": {"value": env1, "unit": "frames/s", "target": None, "reference": "ref Python ~13K/s"},
+        "env_frames_per_s_b64": {"value": env64, "unit": "frames/s", "target": ">= 150,000", "reference": None},
+        "env_raw_frames_per_s_b1": {"value": raw1, "unit": "frames/s", "target": None, "reference": None},
+        "env_raw_frames_per_s_b64": {"value": raw64, "unit": "frames/s", "target": None, "reference": None},
+        "env_overhead_ratio_b64": {"value": raw64 / env64, "unit": "x", "target": "<= 3", "reference": None},
+    }

@@ -1,0 +1,316 @@
+"""The compiled hot path shared by :class:`~pomrl.envs.MiniPommermanEnv` and the Gymnasium env: B games held as
+numpy arrays, reset and stepped (learner action + opponent action + sim step + rewards + trackers + features)
+by one ``@njit`` call each. No torch here.
+
+Per-game randomness comes from three splitmix streams per game (:mod:`pomrl.sim.rng`), all derived from one seed
+by :func:`make_games` / :func:`seed_games`: ``board_rngs`` (board generation), ``seat_rngs`` (the learner's seat
+per episode) and ``opp_rngs`` (the opponent's own draws). Same seed, same games, same opponent moves.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+from numba import njit
+
+from ..agents import MEMORY_SIZE, act, opponent_id, reset_memory
+from ..features.planes import (
+    NUM_PLANES,
+    TRACKER_SIZE,
+    action_mask,
+    featurize_flat,
+    reset_tracker,
+    update_tracker,
+)
+from ..sim.constants import (
+    A_ALIVE,
+    AGENT_FIELDS,
+    B_COL,
+    B_OWNER,
+    B_ROW,
+    BOMB,
+    BOMB_FIELDS,
+    NCELLS,
+    NUM_ACTIONS,
+    OFF_AGENTS,
+    OFF_BOARD,
+    OFF_BOMBS,
+    OFF_NBOMBS,
+    PASSAGE,
+    STATE_SIZE,
+    N,
+    start_mode_id,
+    tie_mode_id,
+)
+from ..sim.core import is_done, new_workspace, reward, step_ws
+from ..sim.generate import reset
+from ..sim.rng import make_rngs, randint
+
+SEAT_RANDOM = -1
+
+
+def learner_seat_id(v) -> int:
+    """``"random"`` -> -1 (drawn per episode), 0 or 1 -> that seat; ValueError otherwise."""
+    if isinstance(v, str) and v == "random":
+        return SEAT_RANDOM
+    if isinstance(v, bool) or v not in (0, 1, "0", "1"):
+        raise ValueError(f"learner_seat must be 'random', 0 or 1, got {v!r}")
+    return int(v)
+
+
+def make_games(
+    num_envs: int,
+    opponent: str = "static",
+    start_mode: str = "random_corners",
+    tie_mode: str = "paper",
+    learner_seat="random",
+    seed: int = 0,
+) -> SimpleNamespace:
+    """Allocate the arrays of ``num_envs`` games (not yet reset; call :func:`reset_games`)."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    B = int(num_envs)
+    g = SimpleNamespace(
+        num_envs=B,
+        opp_kind=opponent_id(opponent),
+        start_mode=start_mode_id(start_mode),
+        tie_mode=tie_mode_id(tie_mode),
+        learner_seat=learner_seat_id(learner_seat),
+        states=np.zeros((B, STATE_SIZE), dtype=np.int16),
+        scratch=np.zeros((2, STATE_SIZE), dtype=np.int16),
+        seats=np.zeros(B, dtype=np.int64),
+        opp_mems=np.zeros((B, MEMORY_SIZE), dtype=np.int16),
+        trackers=np.zeros((B, TRACKER_SIZE), dtype=np.int16),
+        ep_return=np.zeros(B, dtype=np.float32),
+        ws=new_workspace(),
+    )
+    seed_games(g, seed)
+    return g
+
+
+def seed_games(g: SimpleNamespace, seed: int) -> None:
+    """Derive every random stream of ``g`` from ``seed`` (takes effect at the next reset of each game)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise ValueError(f"seed must be an integer, got {seed!r}")
+    st = make_rngs(int(seed) % (2**63), 3 * g.num_envs)
+    g.board_rngs = st[: g.num_envs].copy()
+    g.seat_rngs = st[g.num_envs : 2 * g.num_envs].copy()
+    g.opp_rngs = st[2 * g.num_envs :].copy()
+
+
+def new_outputs(B: int) -> SimpleNamespace:
+    """Fresh output arrays for one reset or step of ``B`` games (fresh, so tensors may share their memory)."""
+    return SimpleNamespace(
+        obs=np.empty((B, NUM_PLANES, N, N), dtype=np.float32),
+        state=np.empty((B, STATE_SIZE), dtype=np.int16),
+        seat=np.empty(B, dtype=np.int64),
+        mask=np.empty((B, NUM_ACTIONS), dtype=np.bool_),
+        reward=np.empty((B, 1), dtype=np.float32),
+        done=np.empty((B, 1), dtype=np.bool_),
+        ep_reward=np.empty((B, 1), dtype=np.float32),
+        outcome=np.empty((B, 1), dtype=np.int64),
+        suicide=np.empty((B, 1), dtype=np.bool_),
+    )
+
+
+@njit(cache=True)
+def _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out):
+    s = states[b]
+    seat = seats[b]
+    featurize_flat(s, trackers[b], seat, obs[b].reshape(NUM_PLANES * NCELLS))
+    action_mask(s, seat, mask_out[b])
+    for i in range(STATE_SIZE):
+        state_out[b, i] = s[i]
+    seat_out[b] = seat
+
+
+@njit(cache=True)
+def reset_games_nb(
+    reset_mask,
+    start_mode,
+    learner_seat,
+    states,
+    seats,
+    board_rngs,
+    seat_rngs,
+    opp_mems,
+    trackers,
+    ep_return,
+    obs,
+    state_out,
+    seat_out,
+    mask_out,
+    reward_out,
+    done_out,
+    ep_reward_out,
+    outcome_out,
+    suicide_out,
+):
+    """Regenerate the games with ``reset_mask[b]``; write the outputs of every game (reset or not)."""
+    for b in range(states.shape[0]):
+        if reset_mask[b]:
+            reset(states[b], board_rngs[b], start_mode)
+            if learner_seat < 0:
+                seats[b] = randint(seat_rngs[b], 2)
+            else:
+                seats[b] = learner_seat
+            reset_memory(opp_mems[b])
+            reset_tracker(trackers[b])
+            ep_return[b] = 0.0
+        _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+        reward_out[b, 0] = 0.0
+        done_out[b, 0] = is_done(states[b])
+        ep_reward_out[b, 0] = 0.0
+        outcome_out[b, 0] = 0
+        suicide_out[b, 0] = False
+
+
+@njit(cache=True)
+def _is_suicide(prev, a0, a1, seat, cf, ws):
+    """The learner (``seat``) died in the step from ``prev``: would it also have died without the enemy's bombs?
+
+    Replays the step from ``prev`` with the same actions after deleting the enemy's bombs (standing flames are
+    kept): True when the learner still dies, i.e. it was killed by its own bombs or walked into standing flames.
+    """
+    for i in range(STATE_SIZE):
+        cf[i] = prev[i]
+    e = 1 - seat
+    w = 0
+    for k in range(prev[OFF_NBOMBS]):
+        bo = OFF_BOMBS + k * BOMB_FIELDS
+        if prev[bo + B_OWNER] == e:
+            c = prev[bo + B_ROW] * N + prev[bo + B_COL]
+            if cf[OFF_BOARD + c] == BOMB:
+                cf[OFF_BOARD + c] = PASSAGE
+            continue
+        wo = OFF_BOMBS + w * BOMB_FIELDS
+        for f in range(BOMB_FIELDS):
+            cf[wo + f] = prev[bo + f]
+        w += 1
+    cf[OFF_NBOMBS] = w
+    step_ws(cf, a0, a1, ws)
+    return cf[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0
+
+
+@njit(cache=True)
+def step_games_nb(
+    actions,
+    opp_kind,
+    tie_mode,
+    states,
+    scratch,
+    seats,
+    opp_mems,
+    opp_rngs,
+    trackers,
+    ep_return,
+    ws,
+    obs,
+    state_out,
+    seat_out,
+    mask_out,
+    reward_out,
+    done_out,
+    ep_reward_out,
+    outcome_out,
+    suicide_out,
+):
+    """One step of every game: the learner plays ``actions[b]`` from its seat, the opponent (kind ``opp_kind``)
+    acts from the other seat on the same state; then sim step, learner reward, tracker update, features.
+
+    A game that is already over is not stepped (reward 0, done, statistics 0) until it is reset.
+    """
+    prev = scratch[0]
+    cf = scratch[1]
+    for b in range(states.shape[0]):
+        s = states[b]
+        seat = seats[b]
+        reward_out[b, 0] = 0.0
+        ep_reward_out[b, 0] = 0.0
+        outcome_out[b, 0] = 0
+        suicide_out[b, 0] = False
+        if is_done(s):
+            done_out[b, 0] = True
+            _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+            continue
+        a = actions[b]
+        if a < 0 or a >= NUM_ACTIONS:
+            raise ValueError("action out of range 0..5")
+        o = act(opp_kind, s, 1 - seat, opp_mems[b], opp_rngs[b])
+        a0 = a if seat == 0 else o
+        a1 = o if seat == 0 else a
+        for i in range(STATE_SIZE):
+            prev[i] = s[i]
+        step_ws(s, a0, a1, ws)
+        r = reward(s, seat, tie_mode)
+        reward_out[b, 0] = r
+        ep_return[b] += r
+        update_tracker(trackers[b], prev, s, seat)
+        _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+        d = is_done(s)
+        done_out[b, 0] = d
+        if d:
+            ep_reward_out[b, 0] = ep_return[b]
+            me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
+            en = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
+            outcome_out[b, 0] = 1 if (me and not en) else (-1 if (en and not me) else 0)
+            if not me:
+                suicide_out[b, 0] = _is_suicide(prev, a0, a1, seat, cf, ws)
+
+
+def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNamespace:
+    """Reset the games where ``mask`` (bool [B]) is true (all when None); the outputs of all B games."""
+    out = new_outputs(g.num_envs)
+    if mask is None:
+        mask = np.ones(g.num_envs, dtype=np.bool_)
+    reset_games_nb(
+        mask,
+        g.start_mode,
+        g.learner_seat,
+        g.states,
+        g.seats,
+        g.board_rngs,
+        g.seat_rngs,
+        g.opp_mems,
+        g.trackers,
+        g.ep_return,
+        out.obs,
+        out.state,
+        out.seat,
+        out.mask,
+        out.reward,
+        out.done,
+        out.ep_reward,
+        out.outcome,
+        out.suicide,
+    )
+    return out
+
+
+def step_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
+    """Step all games with the learner actions ``actions`` (int64 [B]); the outputs of all B games."""
+    out = new_outputs(g.num_envs)
+    step_games_nb(
+        actions,
+        g.opp_kind,
+        g.tie_mode,
+        g.states,
+        g.scratch,
+        g.seats,
+        g.opp_mems,
+        g.opp_rngs,
+        g.trackers,
+        g.ep_return,
+        g.ws,
+        out.obs,
+        out.state,
+        out.seat,
+        out.mask,
+        out.reward,
+        out.done,
+        out.ep_reward,
+        out.outcome,
+        out.suicide,
+    )
+    return out

@@ -1,0 +1,216 @@
+"""``MiniPommermanEnv``: B games of 2-player 8x8 Mini-Pommerman as one batched TorchRL env."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from ..features.planes import NUM_PLANES
+from ..sim.constants import NUM_ACTIONS, STATE_SIZE, N
+from .games import make_games, reset_games, seed_games, step_games
+from .render import render_ansi, render_rgb
+
+OBS_KEYS = ("observation", "state", "seat", "action_mask", "episode_reward", "outcome", "suicide")
+
+
+class MiniPommermanEnv(EnvBase):
+    """B games of Mini-Pommerman (OneVsOne-v0 rules, 8x8, 2 players) against a built-in opponent.
+
+    Keyword Args:
+        num_envs (int): the number of games held (the env's ``batch_size`` is ``[num_envs]``). Defaults to 1.
+        opponent (str): the opponent's kind, ``"static"`` (always Stop), ``"random"`` (uniform over the 6 actions),
+            ``"simple"`` (the reference SimpleAgent) or ``"safe_random"``. Defaults to ``"static"``.
+        start_mode (str): ``"reference"`` (agent 0 at (1,1), agent 1 at (6,6)) or ``"random_corners"`` (the
+            paper: the board goes through a random symmetry of the square each episode). Defaults to
+            ``"random_corners"``.
+        tie_mode (str): ``"reference"`` (a double death before step 800 gives 0) or ``"paper"`` (every tie
+            gives -1). Defaults to ``"paper"``.
+        learner_seat (str or int): ``"random"`` (drawn per episode) or a fixed seat 0 / 1. Defaults to
+            ``"random"``.
+        seed (int): the seed of every random stream (boards, seats, the opponent's draws). Defaults to 0.
+        device: the device of the output tensors. Defaults to ``"cpu"``.
+
+    The learner plays the seat given by ``"seat"`` (agent id 0 or 1); the opponent plays the other seat and acts
+    inside :meth:`_step`, on the same state as the learner (simultaneous moves). The observation is the 28 planes
+    of :mod:`pomrl.features` for the learner's seat; ``"state"`` is the compact int16 game state of
+    :mod:`pomrl.sim` (what a planner needs: stepping it with ``pomrl.sim.core.step`` and the two actions gives
+    the next ``"state"``). ``"action_mask"`` marks the actions that are not obviously pointless
+    (:func:`pomrl.features.action_mask`); the env accepts every action.
+
+    Every game end is ``terminated=True`` (a death or the 800-step limit, whose -1 reward is final);
+    ``truncated`` is always False. ``episode_reward`` (the learner's return), ``outcome`` (+1 win, -1 loss, 0 tie)
+    and ``suicide`` (the learner died and would also have died without the opponent's bombs, see docs/env.md)
+    are written on the step that ends an episode and are 0 elsewhere. Partial resets follow torchrl's
+    ``"_reset"`` mask; a game that is over and not reset stays as it is.
+
+    Specs:
+        >>> env = MiniPommermanEnv(num_envs=4)
+        >>> for spec_name, spec in (*env.output_spec.items(), *env.input_spec.items()):
+        ...     for key, leaf in spec.items():
+        ...         print(f"{spec_name:22s} {key:15s} {type(leaf).__name__:20s} {tuple(leaf.shape)} {leaf.dtype}")
+        full_observation_spec  observation     BoundedContinuous    (4, 28, 8, 8) torch.float32
+        full_observation_spec  state           UnboundedDiscrete    (4, 527) torch.int16
+        full_observation_spec  seat            Categorical          (4,) torch.int64
+        full_observation_spec  action_mask     Categorical          (4, 6) torch.bool
+        full_observation_spec  episode_reward  UnboundedContinuous  (4, 1) torch.float32
+        full_observation_spec  outcome         BoundedDiscrete      (4, 1) torch.int64
+        full_observation_spec  suicide         Categorical          (4, 1) torch.bool
+        full_reward_spec       reward          UnboundedContinuous  (4, 1) torch.float32
+        full_done_spec         done            Categorical          (4, 1) torch.bool
+        full_done_spec         terminated      Categorical          (4, 1) torch.bool
+        full_done_spec         truncated       Categorical          (4, 1) torch.bool
+        full_action_spec       action          Categorical          (4,) torch.int64
+        >>> env.full_observation_spec["observation"].space.low.min().item(), env.action_spec.n
+        (0.0, 6)
+
+    Examples:
+        >>> from pomrl.envs import MiniPommermanEnv
+        >>> env = MiniPommermanEnv(num_envs=4, opponent="random", seed=1)
+        >>> td = env.rollout(10)
+        >>> td.batch_size
+        torch.Size([4, 10])
+        >>> td["next", "observation"].shape, td["next", "observation"].dtype
+        (torch.Size([4, 10, 28, 8, 8]), torch.float32)
+        >>> sorted(td["next"].keys())  # doctest: +NORMALIZE_WHITESPACE
+        ['action_mask', 'done', 'episode_reward', 'observation', 'outcome', 'reward', 'seat', 'state',
+         'suicide', 'terminated', 'truncated']
+        >>> print(env.render(mode="ansi").splitlines()[0])  # doctest: +SKIP
+        . + # . . . # .
+    """
+
+    batch_locked = True
+
+    def __init__(
+        self,
+        *,
+        num_envs: int = 1,
+        opponent: str = "static",
+        start_mode: str = "random_corners",
+        tie_mode: str = "paper",
+        learner_seat: str | int = "random",
+        seed: int = 0,
+        device: Any = "cpu",
+    ):
+        self.games = make_games(num_envs, opponent, start_mode, tie_mode, learner_seat, seed)
+        self.opponent = opponent
+        self.start_mode = start_mode
+        self.tie_mode = tie_mode
+        self.learner_seat = learner_seat
+        B = self.games.num_envs
+        super().__init__(device=device, batch_size=torch.Size([B]))
+        self._make_specs(B)
+        self._on_cpu = self.device is not None and self.device.type == "cpu"
+        self._started = False
+
+    def _make_specs(self, B: int) -> None:
+        dev = self.device
+        self.full_observation_spec = Composite(
+            observation=Bounded(0.0, 1.0, shape=(B, NUM_PLANES, N, N), dtype=torch.float32, device=dev),
+            state=Unbounded(shape=(B, STATE_SIZE), dtype=torch.int16, device=dev),
+            seat=Categorical(2, shape=(B,), dtype=torch.int64, device=dev),
+            action_mask=Categorical(2, shape=(B, NUM_ACTIONS), dtype=torch.bool, device=dev),
+            episode_reward=Unbounded(shape=(B, 1), dtype=torch.float32, device=dev),
+            outcome=Bounded(-1, 1, shape=(B, 1), dtype=torch.int64, device=dev),
+            suicide=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
+            shape=(B,),
+            device=dev,
+        )
+        self.action_spec = Categorical(NUM_ACTIONS, shape=(B,), dtype=torch.int64, device=dev)
+        self.reward_spec = Unbounded(shape=(B, 1), dtype=torch.float32, device=dev)
+        self.full_done_spec = Composite(
+            done=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
+            terminated=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
+            truncated=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
+            shape=(B,),
+            device=dev,
+        )
+
+    # ---- torchrl hooks ----
+    def _set_seed(self, seed: int | None) -> None:
+        """Re-derive every random stream from ``seed`` (None keeps the current streams); applies from the next reset."""
+        if seed is not None:
+            seed_games(self.games, seed)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None
+        if self._started and tensordict is not None:
+            r = tensordict.get("_reset", None)
+            if r is not None:
+                mask = np.ascontiguousarray(r.reshape(-1).cpu().numpy(), dtype=np.bool_)
+        out = reset_games(self.games, mask)
+        self._started = True
+        return self._to_td(out, with_reward=False)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        a = tensordict.get("action")
+        if a.shape != (self.games.num_envs,):
+            a = a.reshape(self.games.num_envs)
+        actions = np.ascontiguousarray(a.cpu().numpy(), dtype=np.int64)
+        out = step_games(self.games, actions)
+        return self._to_td(out, with_reward=True)
+
+    def _to_td(self, out, with_reward: bool) -> TensorDictBase:
+        done = torch.from_numpy(out.done)
+        src = {
+            "observation": torch.from_numpy(out.obs),
+            "state": torch.from_numpy(out.state),
+            "seat": torch.from_numpy(out.seat),
+            "action_mask": torch.from_numpy(out.mask),
+            "episode_reward": torch.from_numpy(out.ep_reward),
+            "outcome": torch.from_numpy(out.outcome),
+            "suicide": torch.from_numpy(out.suicide),
+            "done": done,
+            "terminated": done.clone(),
+            "truncated": torch.zeros_like(done),
+        }
+        if with_reward:
+            src["reward"] = torch.from_numpy(out.reward)
+        if self._on_cpu:
+            # the arrays are fresh CPU arrays of the spec'd shapes: skip tensordict's per-key validation
+            return TensorDict._new_unsafe(src, batch_size=self.batch_size, device=self.device)
+        return TensorDict(src, batch_size=self.batch_size, device=self.device)
+
+    # ---- extras ----
+    def render(self, mode: str = "ansi", index: int = 0):
+        """Draw game ``index``: ``mode="ansi"`` gives text (:func:`pomrl.sim.ascii.render`), ``"rgb_array"`` an
+        ``[H, W, 3]`` uint8 image."""
+        if not 0 <= index < self.games.num_envs:
+            raise ValueError(f"index {index} out of range for {self.games.num_envs} games")
+        s = self.games.states[index]
+        if mode == "ansi":
+            return render_ansi(s, int(self.games.seats[index]))
+        if mode == "rgb_array":
+            return render_rgb(s)
+        raise ValueError(f"unknown render mode {mode!r}; expected 'ansi' or 'rgb_array'")
+
+
+def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommermanEnv:
+    """Build a :class:`MiniPommermanEnv` from a mapping (a Hydra ``env`` config or a dict) plus keyword overrides.
+
+    Recognised keys: ``num_envs, opponent, start_mode, tie_mode, learner_seat, seed, device``. ``max_steps`` may be
+    present but must be 800 (fixed by the rules). An ``opponent`` given as a mapping with a ``name`` (the
+    ``conf/opp`` group) is accepted. Unknown keys raise ValueError.
+    """
+    kw: dict[str, Any] = {}
+    if cfg_or_kwargs is not None:
+        if not isinstance(cfg_or_kwargs, Mapping) and not hasattr(cfg_or_kwargs, "items"):
+            raise ValueError(f"make_env expects a mapping of env options, got {type(cfg_or_kwargs).__name__}")
+        kw.update(dict(cfg_or_kwargs.items()))
+    kw.update(overrides)
+    max_steps = kw.pop("max_steps", 800)
+    if max_steps != 800:
+        raise ValueError(f"max_steps is fixed at 800 by the rules, got {max_steps!r}")
+    opp = kw.get("opponent")
+    if opp is not None and not isinstance(opp, str) and hasattr(opp, "get"):
+        kw["opponent"] = opp.get("name")
+    allowed = {"num_envs", "opponent", "start_mode", "tie_mode", "learner_seat", "seed", "device"}
+    unknown = sorted(set(kw) - allowed)
+    if unknown:
+        raise ValueError(f"unknown env option(s) {unknown}; expected some of {sorted(allowed)}")
+    return MiniPommermanEnv(**kw)
