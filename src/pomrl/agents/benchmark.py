@@ -2,6 +2,7 @@
 
 * ``simple_agent_act_us``: one SimpleAgent decision on mid-game states (states from SimpleAgent vs SimpleAgent
   games at steps >= 10, each with the deciding agent's memory at that point), timed in a compiled loop.
+* ``safe_random_act_us``: one safe_random decision on the same states.
 * ``simple_vs_random_steps_per_s`` / ``simple_vs_simple_steps_per_s``: full game loops (both agents' act + sim
   step; board generation at each game start included) with :func:`pomrl.agents.match.play_games`.
 
@@ -25,7 +26,7 @@ from pomrl.sim.rng import make_rng
 
 from .match import play_games
 from .memory import MEM_PERSISTENT, MEMORY_SIZE
-from .policy import reset_memory
+from .policy import SAFE_RANDOM, SIMPLE, act, reset_memory
 from .simple import simple_act
 
 
@@ -52,13 +53,13 @@ def _mid_game_states(out_s, out_seat, out_mem, rng, ws):
 
 
 @njit(cache=True)
-def _time_acts(states, seats, mems, rng, reps):
+def _time_acts(kind, states, seats, mems, rng, reps):
     mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
     acc = 0
     for _ in range(reps):
         for i in range(states.shape[0]):
             mem[:MEM_PERSISTENT] = mems[i]
-            acc += simple_act(states[i], seats[i], mem, rng)
+            acc += act(kind, states[i], seats[i], mem, rng)
     return acc
 
 
@@ -81,13 +82,19 @@ def run(quick: bool = False) -> dict[str, dict]:
     seats = np.zeros(n_states, dtype=np.int64)
     mems = np.zeros((n_states, MEM_PERSISTENT), dtype=np.int16)
     _mid_game_states(states, seats, mems, rng, ws)
-    _time_acts(states[:10], seats[:10], mems[:10], rng, 1)  # compile / load
     reps = 2 if quick else 10
-    per_act = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        _time_acts(states, seats, mems, rng, reps)
-        per_act.append((time.perf_counter() - t0) / (n_states * reps) * 1e6)
+
+    def act_us(kind: int) -> float:
+        _time_acts(kind, states[:10], seats[:10], mems[:10], rng, 1)  # compile / load
+        per_act = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            _time_acts(kind, states, seats, mems, rng, reps)
+            per_act.append((time.perf_counter() - t0) / (n_states * reps) * 1e6)
+        return float(np.median(per_act))
+
+    simple_us = act_us(SIMPLE)
+    safe_us = act_us(SAFE_RANDOM)
 
     def loop_rate(kind1: str, games: int) -> float:
         play_games("simple", kind1, 2, 0)  # compile / load
@@ -109,11 +116,12 @@ def run(quick: bool = False) -> dict[str, dict]:
         act_ref = f"Python {ref_act * 1000:.0f}-{ref_act2 * 500:.0f} us; " + act_ref
     return {
         "simple_agent_act_us": {
-            "value": float(np.median(per_act)),
+            "value": simple_us,
             "unit": "us",
             "target": "<= 10",
             "reference": act_ref,
         },
+        "safe_random_act_us": {"value": safe_us, "unit": "us", "target": None, "reference": None},
         "simple_vs_random_steps_per_s": {
             "value": svr,
             "unit": "steps/s",
