@@ -122,6 +122,20 @@ ON_BOMB = draw(
     ammo=(0, 0),
 )
 
+# the two agents side by side in the open: a bomb kills a standing opponent (reach 1), not a random one
+NEXT_TO = draw(
+    """
+    ........
+    ........
+    ........
+    ...01...
+    ........
+    ........
+    ........
+    ........
+    """
+)
+
 BUDGETS = (75, 150, 1000)
 SEEDS = range(5)
 
@@ -183,6 +197,23 @@ def test_searches_for_seat_one():
     )
     for seed in SEEDS:
         assert uct_search(swapped, 1, rollouts=150, seed=seed)[0] == UP
+
+
+def test_the_opponent_model_matters():
+    """A search that knows its opponent stands still bombs it; one that models it as random (the paper) does not
+    (the random opponent walks away, or bombs back)."""
+    for budget in BUDGETS:
+        static = [uct_search(NEXT_TO, 0, rollouts=budget, seed=k, opponent="static") for k in SEEDS]
+        rand = [uct_search(NEXT_TO, 0, rollouts=budget, seed=k) for k in SEEDS]
+        assert all(a == BOMB_ACTION for a, _, _ in static)
+        assert sum(a == BOMB_ACTION for a, _, _ in rand) <= 2
+        assert np.mean([q[BOMB_ACTION] for _, _, q in static]) > np.mean([q[BOMB_ACTION] for _, _, q in rand]) + 0.3
+    for model in ("simple", "safe_random"):
+        a, visits, values = uct_search(NEXT_TO, 0, rollouts=150, seed=0, opponent=model)
+        assert visits.sum() == 150 and np.all(np.abs(values) <= 1)
+        assert uct_search(ESCAPE, 0, rollouts=150, seed=0, opponent=model)[0] == UP
+    with pytest.raises(ValueError, match="opponent"):
+        UCTSearch(75, opponent="minimax")
 
 
 def test_tie_mode_changes_the_value_of_a_double_death():

@@ -52,7 +52,10 @@ import math
 import numpy as np
 from numba import njit
 
-from ..sim.constants import NUM_ACTIONS, STATE_SIZE, TIE_MODES
+from ..agents.memory import MEM_PERSISTENT, MEMORY_SIZE
+from ..agents.policy import OPPONENTS, RANDOM
+from ..agents.policy import act as agent_act
+from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
 from ..sim.core import WORKSPACE_SIZE, copy_state, is_done, reward, step_ws
 from ..sim.rng import make_rngs, randint, uniform
 
@@ -70,7 +73,7 @@ class SearchWorkspace:
     ``n_children [B, budget+1]``, ``visits [B, budget+1]``, ``value_sum [B, budget+1]``, ``n_nodes [B]``,
     ``path [B, depth+1]`` (node indices of the current iteration), ``path_len [B]``, ``status [B]`` and
     ``leaf_value [B]`` (the result of the last descent), ``leaf_depth [B]``, ``states [B, S]`` (working
-    states) and ``sim_ws [B, W]`` (simulator scratch).
+    states), ``sim_ws [B, W]`` (simulator scratch) and ``opp_mem [B, M]`` (the opponent model's agent memory).
     """
 
     def __init__(self, batch: int, budget: int, depth: int):
@@ -90,6 +93,7 @@ class SearchWorkspace:
         self.leaf_depth = np.zeros(batch, dtype=np.int32)
         self.states = np.zeros((batch, STATE_SIZE), dtype=np.int16)
         self.sim_ws = np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32)
+        self.opp_mem = np.zeros((batch, MEMORY_SIZE), dtype=np.int16)
 
     def fits(self, batch: int, budget: int, depth: int) -> bool:
         """Whether this workspace can hold ``batch`` searches of ``budget`` iterations to ``depth``."""
@@ -98,6 +102,16 @@ class SearchWorkspace:
 
 # ---------------------------------------------------------------------------------------------------------
 # compiled core (one game; the batch drivers loop over games)
+
+
+@njit(cache=True, inline="always")
+def _opp_action(st, seat, opp_kind, opp_mem, rng):
+    """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), else the agent."""
+    if opp_kind == RANDOM:
+        return randint(rng, NUM_ACTIONS)
+    if st[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] == 0:
+        return 0
+    return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
 @njit(cache=True, inline="always")
@@ -118,13 +132,32 @@ def _reset_tree(children, n_children, visits, value_sum):
 
 
 @njit(cache=True)
-def _descend(root, seat, depth, c, tie_mode, rng, st, sim_ws, children, n_children, visits, value_sum, n_nodes, path):
+def _descend(
+    root,
+    seat,
+    depth,
+    c,
+    tie_mode,
+    rng,
+    st,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    n_nodes,
+    path,
+    opp_kind,
+    opp_mem,
+):
     """Selection + expansion of one iteration. Returns (new n_nodes, path length, status, value, leaf depth).
 
     On return ``st`` holds the state reached; ``status`` is LEAF (rollout needed), TERMINAL (``value`` is the
     terminal reward) or DEPTH_LIMIT (value 0).
     """
     copy_state(st, root)
+    for i in range(MEM_PERSISTENT):  # a stateful opponent model starts each simulation with a blank memory
+        opp_mem[i] = 0
     node = 0
     path[0] = 0
     plen = 1
@@ -152,7 +185,7 @@ def _descend(root, seat, depth, c, tie_mode, rng, st, sim_ws, children, n_childr
             value_sum[new] = 0.0
             children[node, a] = new
             n_children[node] = nc + 1
-            _step_pair(st, seat, a, randint(rng, NUM_ACTIONS), sim_ws)
+            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
             path[plen] = new
             plen += 1
             d += 1
@@ -171,7 +204,7 @@ def _descend(root, seat, depth, c, tie_mode, rng, st, sim_ws, children, n_childr
                 best_u = u
                 best_a = x
         node = children[node, best_a]
-        _step_pair(st, seat, best_a, randint(rng, NUM_ACTIONS), sim_ws)
+        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
         path[plen] = node
         plen += 1
         d += 1
@@ -191,11 +224,11 @@ def _sample(probs, rng):
 
 
 @njit(cache=True)
-def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs):
+def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem):
     """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
     while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
-        _step_pair(st, seat, a_me, randint(rng, NUM_ACTIONS), sim_ws)
+        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
         d += 1
         if is_done(st):
             return float(reward(st, seat, tie_mode))
@@ -249,13 +282,16 @@ def search_batch(
     visits,
     value_sum,
     path,
+    opp_kind,
+    opp_mem,
     out_actions,
     out_visits,
     out_values,
 ):
     """Vanilla UCT with uniform random rollouts for every game ``b`` of ``roots [B, S]``.
 
-    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, the other arrays from a
+    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, ``opp_kind`` the opponent model
+    (an agent kind of :mod:`pomrl.agents`; RANDOM for the paper), the other arrays from a
     :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
     """
     dummy = np.zeros(NUM_ACTIONS, dtype=np.float64)
@@ -269,14 +305,15 @@ def search_batch(
         st = states[b]
         sws = sim_ws[b]
         seat = seats[b]
+        om = opp_mem[b]
         _reset_tree(ch, nch, vis, vs)
         n_nodes = 1
         for _ in range(budget):
             n_nodes, plen, status, v, d = _descend(
-                roots[b], seat, depth, c, tie_mode, rng, st, sws, ch, nch, vis, vs, n_nodes, pth
+                roots[b], seat, depth, c, tie_mode, rng, st, sws, ch, nch, vis, vs, n_nodes, pth, opp_kind, om
             )
             if status == LEAF:
-                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False)
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, opp_kind, om)
             _backprop(pth, plen, vis, vs, v)
         out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
 
@@ -309,6 +346,8 @@ def descend_batch(
     status,
     leaf_value,
     leaf_depth,
+    opp_kind,
+    opp_mem,
 ):
     """Selection + expansion of one iteration in every game; leaves the reached states in ``states``."""
     for b in range(roots.shape[0]):
@@ -327,6 +366,8 @@ def descend_batch(
             value_sum[b],
             n_nodes[b],
             path[b],
+            opp_kind,
+            opp_mem[b],
         )
         n_nodes[b] = nn
         path_len[b] = plen
@@ -351,12 +392,26 @@ def finish_batch(
     leaf_value,
     leaf_depth,
     probs,
+    opp_kind,
+    opp_mem,
 ):
-    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, opponent uniform) and backpropagation."""
+    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent model's) and backpropagation."""
     for b in range(seats.shape[0]):
         v = leaf_value[b]
         if status[b] == LEAF:
-            v = _rollout(states[b], seats[b], leaf_depth[b], depth, tie_mode, rngs[b], sim_ws[b], probs[b], True)
+            v = _rollout(
+                states[b],
+                seats[b],
+                leaf_depth[b],
+                depth,
+                tie_mode,
+                rngs[b],
+                sim_ws[b],
+                probs[b],
+                True,
+                opp_kind,
+                opp_mem[b],
+            )
         _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
 
 
@@ -417,6 +472,11 @@ class UCTSearch:
 
     The streams are derived from ``seed`` (slot ``b`` of the batch owns stream ``b``) and advance from call to
     call, so a searcher built with the same seed and fed the same positions makes the same moves.
+
+    ``opponent``: how the other player moves inside the search, in the tree and in the rollouts: ``random``
+    (uniform over the 6 actions, the paper's "we simulate all agents as random agents") or another agent of
+    :data:`pomrl.agents.OPPONENTS` (``static``, ``simple``, ``safe_random``; an ablation: the search then knows
+    its opponent). A stateful model (SimpleAgent) starts every simulation with a blank memory.
     """
 
     def __init__(
@@ -427,8 +487,13 @@ class UCTSearch:
         tie_mode: str | int = "paper",
         seed: int = 0,
         rollout_policy=None,
+        opponent: str = "random",
     ):
         self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
+        if opponent not in OPPONENTS:
+            raise ValueError(f"opponent: unknown opponent model {opponent!r}; expected one of {sorted(OPPONENTS)}")
+        self.opponent = opponent
+        self.opponent_kind = OPPONENTS[opponent]
         self.tie_mode = _tie_mode(tie_mode)
         if rollout_policy is not None and not callable(rollout_policy):
             raise ValueError(f"rollout_policy: expected a callable, got {type(rollout_policy).__name__}")
@@ -447,8 +512,14 @@ class UCTSearch:
             self.rngs = fresh
         return ws
 
-    def search(self, states: np.ndarray, seats) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Search every game of the batch; see the class docstring."""
+    def search(
+        self, states: np.ndarray, seats, rngs: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Search every game of the batch; see the class docstring.
+
+        ``rngs`` (optional, uint64 ``[B, 1]``): draw from these streams (advanced in place) instead of the
+        searcher's own, e.g. one stream per game so that a game's moves do not depend on the games before it.
+        """
         states = np.ascontiguousarray(states)
         if states.ndim == 1:
             states = states[None]
@@ -459,7 +530,10 @@ class UCTSearch:
         actions = np.zeros(batch, dtype=np.int64)
         visits = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
         values = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
-        rngs = self.rngs[:batch]
+        if rngs is None:
+            rngs = self.rngs[:batch]
+        elif rngs.dtype != np.uint64 or rngs.shape != (batch, 1):
+            raise ValueError(f"rngs: expected uint64 [{batch}, 1], got {rngs.dtype} {list(rngs.shape)}")
         if self.rollout_policy is None:
             search_batch(
                 states,
@@ -476,6 +550,8 @@ class UCTSearch:
                 ws.visits,
                 ws.value_sum,
                 ws.path,
+                self.opponent_kind,
+                ws.opp_mem,
                 actions,
                 visits,
                 values,
@@ -508,6 +584,8 @@ class UCTSearch:
                 ws.status,
                 ws.leaf_value,
                 ws.leaf_depth,
+                self.opponent_kind,
+                ws.opp_mem,
             )
             need = np.flatnonzero(ws.status[:batch] == LEAF)
             if need.size:
@@ -535,6 +613,8 @@ class UCTSearch:
                 ws.leaf_value,
                 ws.leaf_depth,
                 probs,
+                self.opponent_kind,
+                ws.opp_mem,
             )
         root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
 
@@ -548,8 +628,9 @@ def uct_search(
     tie_mode: str | int = "paper",
     seed: int = 0,
     rollout_policy=None,
+    opponent: str = "random",
 ) -> tuple[int, np.ndarray, np.ndarray]:
     """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
-    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy)
+    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy, opponent)
     a, v, q = s.search(np.asarray(state)[None], [seat])
     return int(a[0]), v[0], q[0]
