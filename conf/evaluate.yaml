@@ -1,0 +1,23 @@
+# python -m pomrl.evaluate: play `games` games of `agent` against `opp`, seats alternated, paper mode by default.
+#   python -m pomrl.evaluate agent=mcts opp=simple games=200 rollouts=150
+#   make evaluate ARGS="agent=mcts opp=static games=200"
+defaults:
+  - env: mini_pommerman     # start_mode / tie_mode: random_corners + paper by default (the paper's mode)
+  - opp: static             # the opponent: static | random | simple | safe_random (conf/opp/)
+  - demo: mcts              # the UCT parameters of agent=mcts (rollouts, depth, c)
+  - _self_
+
+agent: mcts                 # mcts | simple | static | random | safe_random (| checkpoint, from the training code)
+games: 200                  # number of games; game g: the agent plays seat g % 2
+seed: 0                     # boards and every agent's random stream derive from it (game g owns its streams)
+rollouts: 75                # UCT rollouts per move for agent=mcts (demo.rollouts follows it); paper: 75, 150
+opponent_model: random      # how agent=mcts simulates the opponent in its search: random (paper) | static | simple
+                            # | safe_random | same (= the real opponent, an ablation)
+ckpt: null                  # checkpoint path for agent=checkpoint
+log_every: 10               # progress line on stderr every this many games (0: none)
+
+hydra:
+  run:
+    dir: outputs/evaluate/${agent}_vs_${opp.name}/${now:%Y-%m-%d_%H-%M-%S-%f}
+  job:
+    chdir: false

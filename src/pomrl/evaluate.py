@@ -1,0 +1,342 @@
+"""Evaluate an agent: ``python -m pomrl.evaluate agent=mcts opp=simple games=200 [rollouts=150 seed=0]``.
+
+Plays ``games`` games of ``agent`` against ``opp`` (config ``conf/evaluate.yaml`` with the groups ``env``, ``opp``,
+``demo``), in the env group's mode (paper by default: random corners, every tie -1). Game ``g`` puts the agent
+in seat ``g % 2``; its board comes from stream ``3g`` and seat ``k``'s agent draws from stream ``3g + 1 + k`` of
+``make_rngs(seed, 3 * games)`` (the convention of :func:`pomrl.agents.match.play_games`, so built-in pairings
+give the same games there and here). Prints the counts and, as its last line, exactly
+``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)``; writes ``eval.json`` into the Hydra run directory.
+
+Agents come from a small registry: :func:`make_agent` ``(name, cfg) -> Agent``, where an agent has
+``reset(seat, rng)`` (start of a game: its seat and its ``uint64[1]`` random stream for this game) and
+``act(state) -> int`` (the state before the step; never modified). Built in: ``mcts`` (UCT with the ``demo``
+group's parameters, backing up rewards under the env's tie mode), and the kinds of :data:`pomrl.agents.OPPONENTS`
+(``static``, ``random``, ``simple``, ``safe_random``). Other rooms add agents with :func:`register_agent`; the
+modules named in ``PLUGINS`` are imported on first use of their agent name (``checkpoint``, for the training code).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+
+class Agent(Protocol):
+    def reset(self, seat: int, rng: np.ndarray) -> None: ...
+
+    def act(self, state: np.ndarray) -> int: ...
+
+
+AgentFactory = Callable[[Any], Agent]
+AGENTS: dict[str, AgentFactory] = {}
+#: agent name -> module that calls register_agent(name, ...) when imported (agents owned by other rooms)
+PLUGINS: dict[str, str] = {"checkpoint": "pomrl.a3c.checkpoint_agent"}
+
+
+def register_agent(name: str, factory: AgentFactory) -> None:
+    """Make ``make_agent(name, cfg)`` call ``factory(cfg)`` (``cfg``: the whole evaluate config)."""
+    AGENTS[name] = factory
+
+
+def make_agent(name: str, cfg: Any) -> Agent:
+    """Build the agent ``name`` from the evaluate config; ValueError (one line) for an unknown name."""
+    if name not in AGENTS and name in PLUGINS:
+        try:
+            importlib.import_module(PLUGINS[name])
+        except ImportError as e:
+            raise ValueError(f"agent {name!r} is not available ({PLUGINS[name]}: {e})") from None
+    if name not in AGENTS:
+        raise ValueError(f"unknown agent {name!r}; expected one of {sorted(set(AGENTS) | set(PLUGINS))}")
+    return AGENTS[name](cfg)
+
+
+class BuiltinAgent:
+    """One of the compiled agents of :mod:`pomrl.agents` (static, random, simple, safe_random)."""
+
+    def __init__(self, name: str):
+        from .agents import MEMORY_SIZE, opponent_id
+
+        self.name = name
+        self.kind = opponent_id(name)
+        self.mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
+        self.seat = 0
+        self.rng = np.zeros(1, dtype=np.uint64)
+
+    def reset(self, seat: int, rng: np.ndarray) -> None:
+        from .agents import reset_memory
+
+        self.seat, self.rng = int(seat), rng
+        reset_memory(self.mem)
+
+    def act(self, state: np.ndarray) -> int:
+        from .agents import act
+
+        return int(act(self.kind, state, self.seat, self.mem, self.rng))
+
+
+class MCTSAgent:
+    """UCT (:class:`pomrl.mcts.UCTSearch`) drawing from the game's stream for its seat."""
+
+    def __init__(self, rollouts: int, depth: int, c: float, tie_mode: str, opponent_model: str = "random"):
+        from .mcts import UCTSearch
+
+        self.name = "mcts"
+        self.search = UCTSearch(rollouts, depth, c, tie_mode, opponent=opponent_model)
+        self.seat = 0
+        self.rng = np.zeros((1, 1), dtype=np.uint64)
+
+    def reset(self, seat: int, rng: np.ndarray) -> None:
+        self.seat, self.rng = int(seat), rng.reshape(1, 1)
+
+    def act(self, state: np.ndarray) -> int:
+        return int(self.search.search(state[None], [self.seat], rngs=self.rng)[0][0])
+
+
+def _make_mcts(cfg: Any) -> Agent:
+    demo = cfg.demo
+    if demo.get("rollout_policy", "random") != "random":
+        raise ValueError(
+            f"demo.rollout_policy={demo.rollout_policy!r}: evaluate runs vanilla UCT (random rollouts) only"
+        )
+    model = str(cfg.get("opponent_model", "random"))
+    if model == "same":
+        model = str(cfg.opp.name)
+    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model)
+
+
+register_agent("mcts", _make_mcts)
+for _name in ("static", "random", "simple", "safe_random"):
+    register_agent(_name, lambda cfg, _n=_name: BuiltinAgent(_n))
+
+
+def play_match(
+    agent: Agent,
+    opp: Agent,
+    games: int,
+    seed: int,
+    start_mode: str,
+    tie_mode: str,
+    log_every: int = 0,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Play the games (see the module docstring). Returns arrays of length ``games`` from the agent's side:
+    ``outcome`` (1 win, -1 loss, 0 tie), ``timeout`` (tie at step 800, both alive), ``length``, ``reward``
+    (final reward under ``tie_mode``), ``seat``; plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
+    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP, start_mode_id, tie_mode_id
+    from .sim.core import is_done, new_state, new_workspace, reward, step_ws
+    from .sim.generate import reset
+    from .sim.rng import make_rngs
+
+    sm, tm = start_mode_id(start_mode), tie_mode_id(tie_mode)
+    if int(games) < 1:
+        raise ValueError(f"games: expected an integer >= 1, got {games!r}")
+    rngs = make_rngs(seed, 3 * games)
+    s, ws = new_state(), new_workspace()
+    out = {
+        "outcome": np.zeros(games, dtype=np.int8),
+        "timeout": np.zeros(games, dtype=np.bool_),
+        "length": np.zeros(games, dtype=np.int64),
+        "reward": np.zeros(games, dtype=np.float32),
+        "seat": (np.arange(games) % 2).astype(np.int64),
+    }
+    agent_time, agent_moves = 0.0, 0
+    for g in range(games):
+        seat = g % 2
+        reset(s, rngs[3 * g], sm)
+        agent.reset(seat, rngs[3 * g + 1 + seat])
+        opp.reset(1 - seat, rngs[3 * g + 2 - seat])
+        players = (agent, opp) if seat == 0 else (opp, agent)
+        while not is_done(s):
+            acts = [0, 0]
+            for p in (0, 1):
+                if s[OFF_AGENTS + p * AGENT_FIELDS + A_ALIVE] != 0:
+                    if p == seat:
+                        t0 = time.perf_counter()
+                        acts[p] = players[p].act(s)
+                        agent_time += time.perf_counter() - t0
+                        agent_moves += 1
+                    else:
+                        acts[p] = players[p].act(s)
+            step_ws(s, acts[0], acts[1], ws)
+        me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
+        other = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
+        out["outcome"][g] = 1 if me and not other else (-1 if other and not me else 0)
+        out["timeout"][g] = me and other
+        out["length"][g] = s[OFF_STEP]
+        out["reward"][g] = reward(s, seat, tm)
+        if log is not None and log_every and (g + 1) % log_every == 0:
+            o = out["outcome"][: g + 1]
+            log(
+                f"[{g + 1}/{games}] W/L/T = {(o == 1).sum()}/{(o == -1).sum()}/{(o == 0).sum()}, "
+                f"mean reward {out['reward'][: g + 1].mean():.3f}, {agent_time / max(agent_moves, 1) * 1e3:.2f} ms/move"
+            )
+    out["agent_time_s"] = np.float64(agent_time)
+    out["agent_moves"] = np.int64(agent_moves)
+    return out
+
+
+def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:
+    """Mean and its normal-approximation 95% interval (mean +- 1.96 * sample std / sqrt(n))."""
+    x = np.asarray(x, dtype=np.float64)
+    m = float(x.mean())
+    if x.size < 2:
+        return m, m, m
+    h = 1.96 * float(x.std(ddof=1)) / math.sqrt(x.size)
+    return m, m - h, m + h
+
+
+def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Counts (wins, losses, ties split into double deaths and timeouts, per seat), mean reward and its CI."""
+    o, t, seat = res["outcome"], res["timeout"], res["seat"]
+    m, lo, hi = mean_ci95(res["reward"])
+    by_seat = {}
+    for k in (0, 1):
+        ok = o[seat == k]
+        by_seat[str(k)] = {"games": int(ok.size), "W": int((ok == 1).sum()), "L": int((ok == -1).sum())}
+        by_seat[str(k)]["T"] = int((ok == 0).sum())
+    moves = int(res["agent_moves"])
+    return {
+        "games": int(o.size),
+        "W": int((o == 1).sum()),
+        "L": int((o == -1).sum()),
+        "T": int((o == 0).sum()),
+        "tie_double_death": int(((o == 0) & ~t).sum()),
+        "tie_timeout": int(((o == 0) & t).sum()),
+        "mean_reward": m,
+        "ci95": [lo, hi],
+        "mean_length": float(res["length"].mean()),
+        "by_seat": by_seat,
+        "agent_ms_per_move": float(res["agent_time_s"]) / max(moves, 1) * 1e3,
+        "agent_moves": moves,
+    }
+
+
+def last_line(summary: dict[str, Any]) -> str:
+    """The contract's final line: ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)``."""
+    lo, hi = summary["ci95"]
+    return (
+        f"eval: W/L/T = {summary['W']}/{summary['L']}/{summary['T']}, "
+        f"mean reward {summary['mean_reward']:.3f} (95% CI {lo:.3f}..{hi:.3f})"
+    )
+
+
+def _warm_up(agent: Agent, opp: Agent, start_mode: str) -> None:
+    """One throw-away move of each agent (compiles / loads the numba code outside the timed games)."""
+    from .sim.constants import start_mode_id
+    from .sim.core import new_state
+    from .sim.generate import reset
+    from .sim.rng import make_rng
+
+    s = new_state()
+    reset(s, make_rng(0), start_mode_id(start_mode))
+    for seat, a in enumerate((agent, opp)):
+        a.reset(seat, make_rng(1))
+        a.act(s)
+
+
+def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
+    """Run the evaluation described by ``cfg`` (the composed evaluate config), print the report, write
+    ``output_dir/eval.json`` and return its content."""
+    from omegaconf import OmegaConf
+
+    games = cfg.games
+    if isinstance(games, bool) or not isinstance(games, int) or games < 1:
+        raise ValueError(f"games: expected an integer >= 1, got {games!r}")
+    agent = make_agent(str(cfg.agent), cfg)
+    opp = make_agent(str(cfg.opp.name), cfg)
+    mode = f"start {cfg.env.start_mode}, ties {cfg.env.tie_mode}"
+    what = str(cfg.agent)
+    if cfg.agent == "mcts":
+        what += f" ({cfg.demo.rollouts} rollouts, depth {cfg.demo.depth}, opponent model {agent.search.opponent})"
+    print(f"evaluate: {what} vs {cfg.opp.name}, {games} games, seed {cfg.seed}, {mode}", flush=True)
+    _warm_up(agent, opp, str(cfg.env.start_mode))
+    t0 = time.perf_counter()
+    res = play_match(
+        agent,
+        opp,
+        games,
+        int(cfg.seed),
+        str(cfg.env.start_mode),
+        str(cfg.env.tie_mode),
+        int(cfg.get("log_every", 0) or 0),
+        lambda msg: print(msg, file=sys.stderr, flush=True),
+    )
+    wall = time.perf_counter() - t0
+    summ = summarize(res)
+    report = {
+        "agent": str(cfg.agent),
+        "opp": str(cfg.opp.name),
+        "games": games,
+        "seed": int(cfg.seed),
+        "start_mode": str(cfg.env.start_mode),
+        "tie_mode": str(cfg.env.tie_mode),
+        "rollouts": int(cfg.demo.rollouts) if cfg.agent == "mcts" else None,
+        "opponent_model": agent.search.opponent if cfg.agent == "mcts" else None,
+        "summary": summ,
+        "wall_s": wall,
+        "per_game": {k: res[k].tolist() for k in ("outcome", "timeout", "length", "reward", "seat")},
+        "config": OmegaConf.to_container(cfg, resolve=True),
+        "command": " ".join(["python -m pomrl.evaluate"] + sys.argv[1:]),
+    }
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "eval.json", "w") as f:
+        json.dump(report, f, indent=1)
+    s = summ
+    print(
+        f"ties: {s['tie_double_death']} double deaths, {s['tie_timeout']} timeouts; "
+        f"seat 0 W/L/T {s['by_seat']['0']['W']}/{s['by_seat']['0']['L']}/{s['by_seat']['0']['T']}, "
+        f"seat 1 W/L/T {s['by_seat']['1']['W']}/{s['by_seat']['1']['L']}/{s['by_seat']['1']['T']}; "
+        f"mean length {s['mean_length']:.1f}; {s['agent_ms_per_move']:.3f} ms per agent move; {wall:.1f} s"
+    )
+    print(f"wrote {out / 'eval.json'}")
+    print(last_line(summ), flush=True)
+    return report
+
+
+def _fail(msg: str) -> None:
+    print(f"error: {msg}", file=sys.stderr, flush=True)
+    sys.exit(2)
+
+
+def _check_group_choices(argv: list[str]) -> None:
+    """One-line errors for unknown config group options (Hydra's own message spans several lines)."""
+    for arg in argv:
+        for group in ("opp", "env", "demo"):
+            if arg.startswith(f"{group}="):
+                choice = arg.split("=", 1)[1]
+                if not (CONF_DIR / group / f"{choice}.yaml").is_file():
+                    options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+                    what = "opponent" if group == "opp" else f"{group} config"
+                    _fail(f"unknown {what} {choice!r}; expected one of {options}")
+
+
+def main() -> None:
+    """Entry point: validate the group choices, then run the Hydra app."""
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    _check_group_choices(sys.argv[1:])
+
+    @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
+    def app(cfg) -> None:
+        try:
+            evaluate(cfg, HydraConfig.get().runtime.output_dir)
+        except ValueError as e:
+            _fail(str(e))
+
+    app()
+
+
+if __name__ == "__main__":
+    main()
