@@ -67,8 +67,11 @@ plot: $(STAMP) ## plot a sweep: make plot RUN=multirun/...
 play: $(STAMP) ## watch a game: make play CKPT=path/to/checkpoint [GIF=game.gif]
 	$(PY) -m pomrl.play $(if $(CKPT),agent=checkpoint ckpt=$(CKPT)) $(if $(GIF),gif=$(GIF)) $(OVR) $(ARGS)
 
-clean: ## remove caches (keeps .venv and runs)
+clean-numba: ## delete numba's compiled caches (needed after editing a compiled function that others call)
+	find src tests -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot play clean
+.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot play clean clean-numba
