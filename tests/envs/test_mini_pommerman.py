@@ -270,3 +270,16 @@ def test_docstring_examples_run():
 
     res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
     assert res.attempted > 5 and res.failed == 0
+
+
+def test_enemy_planes_follow_the_tracker():
+    """The enemy's ammo / blast / kick planes are tracked from sight; from a game start they equal the truth."""
+    env = MiniPommermanEnv(num_envs=16, opponent="simple", seed=8)
+    nxt = play(env, random_actions(4, 200, 16))["next"]
+    s = nxt["state"].numpy()
+    seat = nxt["seat"].numpy()
+    eo = OFF_AGENTS + (1 - seat) * AGENT_FIELDS
+    truth = np.stack([np.take_along_axis(s, (eo + k)[..., None], -1)[..., 0] for k in (3, 4, 5)], -1)
+    planes = nxt["observation"][:, :, 19:22, 0, 0].numpy()
+    np.testing.assert_allclose(planes, truth / np.array([10.0, 10.0, 1.0]), atol=1e-6)
+    assert (truth[..., 1] > 2).any()  # some SimpleAgent picked up IncrRange

@@ -7,6 +7,9 @@
   alone (:func:`pomrl.envs.games.step_games_nb` + :func:`~pomrl.envs.games.reset_games_nb`, i.e. sim step,
   opponent, rewards, trackers, features and mask, into preallocated buffers): what the env costs without torchrl.
 * ``env_overhead_ratio_b64``: raw frames/s over env frames/s at B=64.
+* ``env_frames_per_s_b64_stop`` / ``env_raw_frames_per_s_b64_stop``: the same at B=64 with the learner always
+  playing Stop, so that no game ends before the 800-step limit: the per-step cost without torchrl's partial
+  resets (with random actions a game ends about every 30 steps, so ~90% of the B=64 calls also run a reset).
 
 Each figure is the median over repeats.
 """
@@ -60,10 +63,13 @@ def _env_loop(B: int, actions: torch.Tensor) -> float:
     return time.perf_counter() - t0
 
 
-def measure(B: int, steps: int, repeats: int) -> tuple[float, float]:
-    """(env frames/s, raw frames/s) at batch ``B``: medians over ``repeats`` runs of ``steps`` batched steps."""
+def measure(B: int, steps: int, repeats: int, stop: bool = False) -> tuple[float, float]:
+    """(env frames/s, raw frames/s) at batch ``B``: medians over ``repeats`` runs of ``steps`` batched steps with
+    uniform random learner actions (or all Stop with ``stop``)."""
     rng = np.random.default_rng(B)
     acts = rng.integers(0, 6, size=(steps, B), dtype=np.int64)
+    if stop:
+        acts[:] = 0
     acts_t = torch.from_numpy(acts)
     _raw_loop(B, acts[:20])  # warm up (compilation)
     _env_loop(B, acts_t[:20])
@@ -80,6 +86,7 @@ def run(quick: bool = False) -> dict:
         repeats = 3 if quick else 7
         env1, raw1 = measure(1, 500 if quick else 5000, repeats)
         env64, raw64 = measure(64, 100 if quick else 1000, repeats)
+        env64s, raw64s = measure(64, 100 if quick else 1000, repeats, stop=True)
     finally:
         torch.set_num_threads(threads)
     return {
@@ -88,4 +95,6 @@ def run(quick: bool = False) -> dict:
         "env_raw_frames_per_s_b1": {"value": raw1, "unit": "frames/s", "target": None, "reference": None},
         "env_raw_frames_per_s_b64": {"value": raw64, "unit": "frames/s", "target": None, "reference": None},
         "env_overhead_ratio_b64": {"value": raw64 / env64, "unit": "x", "target": "<= 3", "reference": None},
+        "env_frames_per_s_b64_stop": {"value": env64s, "unit": "frames/s", "target": None, "reference": None},
+        "env_raw_frames_per_s_b64_stop": {"value": raw64s, "unit": "frames/s", "target": None, "reference": None},
     }
