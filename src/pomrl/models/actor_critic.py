@@ -15,7 +15,9 @@ from collections.abc import Mapping
 from typing import Any
 
 import torch
-from tensordict.nn import InteractionType, TensorDictModule
+from tensordict import TensorDictBase
+from tensordict.nn import InteractionType, TensorDictModule, TensorDictModuleBase
+from tensordict.nn.probabilistic import interaction_type
 from torch import nn
 from torchrl.data import Categorical as CategoricalSpec
 from torchrl.modules import ActorValueOperator, ConvNet, MaskedCategorical, ProbabilisticActor, ValueOperator
@@ -57,6 +59,13 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     return opts
 
 
+class ChannelsLast(nn.Module):
+    """Identity on values; lays ``[..., C, H, W]`` out channels-last (oneDNN's fast conv layout on CPU)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x.movedim(-3, -1).contiguous().movedim(-1, -3)
+
+
 def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperator:
     """Build the paper's network as an ``ActorValueOperator`` (shared trunk, policy head, value head).
 
@@ -78,7 +87,7 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
         paddings=opts["kernel_size"] // 2,
         activation_class=act,
     )
-    trunk = nn.Sequential(conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
+    trunk = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
     common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
     logits = TensorDictModule(nn.Linear(opts["hidden"], NUM_ACTIONS), in_keys=["hidden"], out_keys=["logits"])
     if opts["masked_actions"]:
@@ -97,6 +106,37 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     )
     value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
     return ActorValueOperator(common, policy_head, value_head)
+
+
+class ActingPolicy(TensorDictModuleBase):
+    """The acting path of a :func:`make_actor_critic` policy: the same trunk and head modules (same parameters),
+    called on plain tensors, writing only ``action``.
+
+    Equivalent to ``model.get_policy_operator()`` for acting (samples from the softmax; greedy under
+    ``set_exploration_type(DETERMINISTIC)`` or ``MODE``), minus the TensorDict bookkeeping of the intermediate
+    ``hidden`` / ``logits`` entries, which costs about as much as the network's forward at 16 games per worker
+    (measured in docs/training.md).
+    """
+
+    def __init__(self, model: ActorValueOperator, masked: bool = False) -> None:
+        super().__init__()
+        self.trunk = model.module[0].module
+        self.head = model.get_policy_head().module[0].module
+        self.masked = masked
+        self.in_keys = ["observation"] + (["action_mask"] if masked else [])
+        self.out_keys = ["action"]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        logits = self.head(self.trunk(td.get("observation")))
+        if self.masked:
+            logits = logits.masked_fill(~td.get("action_mask"), float("-inf"))
+        if interaction_type() in (InteractionType.DETERMINISTIC, InteractionType.MODE):
+            action = logits.argmax(-1)
+        else:
+            flat = torch.softmax(logits.reshape(-1, logits.shape[-1]), -1)
+            action = torch.multinomial(flat, 1).reshape(logits.shape[:-1])
+        td.set("action", action)
+        return td
 
 
 def num_parameters(model: nn.Module) -> int:
