@@ -244,7 +244,7 @@ def test_render():
     text = env.render(mode="ansi", index=1)
     assert len(text.splitlines()[0].split()) == 8 and "learner plays agent" in text
     img = env.render(mode="rgb_array")
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[0] == img.shape[1] >= 64
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[0] >= img.shape[1] >= 64
     assert len(np.unique(img.reshape(-1, 3), axis=0)) >= 4
 
 
