@@ -1,0 +1,17 @@
+# PI-A3C (Kartal et al. 2019): A3C whose workers 0..k-1 act with the MCTS demonstrator and add the planner-imitation
+# loss; with k=0 it is exactly plain A3C. Paper values where the paper gives one; "paper: -" = not stated there.
+name: pi_a3c              # a3c (requires k=0) | pi_a3c
+gamma: 0.999              # discount; paper: 0.999
+t_max: 10                 # steps per game per update = n of the n-step return; paper: - (A3C's usual 5 or 20)
+value_coeff: 0.5          # lambda_v, weight of the critic's l2 loss; paper: 0.5
+policy_coeff: 1.0         # lambda_pi, weight of the policy-gradient term; paper: 1.0
+entropy_coeff: 0.01       # lambda_H, weight of the entropy bonus; paper: 0.01
+imitation_coeff: 1.0      # lambda_PI, weight of -log pi(a_MCTS|s) on demonstrator workers; paper: 1
+critic_loss: l2           # l2 | l1 | smooth_l1; paper: l2 (squared advantage)
+a3c_loss_on_demo: true    # demonstrator trajectories also feed the A3C terms (off-policy: MCTS chose); paper: true
+lr: 1.0e-4                # Adam learning rate; paper: 1e-4
+adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
+weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5
+max_grad_norm: 40.0       # clip each worker's gradient norm before the push; null = no clipping; paper: -
+lock_updates: false       # false = Hogwild (lock-free pushes, as A3C); true = serialise optimiser steps
+rollout: loop             # loop (env.step_and_maybe_reset, faster) | collector (torchrl Collector per worker)

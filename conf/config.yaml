@@ -1,0 +1,39 @@
+# train root config: python -m pomrl.train [opp=static] [k=1] [rollouts=75] [seed=0] [key=value ...]
+# (make train opp=static k=3 rollouts=75 seed=1 ARGS="workers=4 total_frames=2e6"). Docs: docs/training.md
+defaults:
+  - env: mini_pommerman     # conf/env: the game (num_envs = games per worker)
+  - opp: static             # conf/opp: the opponent (static | random | simple | safe_random); `opp=simple`
+  - demo: mcts              # conf/demo: the demonstrator of workers 0..k-1 (unused when k=0)
+  - algo: pi_a3c            # conf/algo: loss weights, t_max, optimiser (pi_a3c | a3c)
+  - model: paper            # conf/model: the network
+  - logger: csv             # conf/logger: csv | tensorboard
+  - _self_
+  - override hydra/job_logging: none   # no <run_dir>/train.log: the run writes its own files
+  - override hydra/hydra_logging: none
+
+# paper aliases (the Makefile's opp= k= rollouts= seed=)
+k: 1                      # demonstrator workers (ranks 0..k-1); 0 = plain A3C; paper: 1, 3, 6
+rollouts: 75              # MCTS rollouts per demonstrator move (demo.rollouts); paper: 75, 150
+seed: 0                   # run seed: worker seeds come from numpy SeedSequence(seed).spawn(workers)
+
+# run shape and budgets. The defaults fit this 2-core machine: 2 workers x 16 games, ~5-10 min per run.
+workers: 2                # worker processes (one core each); paper: 24 workers, 1 game each (env.num_envs=1)
+total_frames: 2000000     # stop after this many env frames, all workers and games (0 = no frame limit)
+time_limit_s: 0           # stop after this wall time in seconds, resumed time included (0 = no limit)
+resume: null              # a run directory: continue it (last.pt; counters go on, metrics.csv is appended)
+stats_window: 100         # episodes per group (train/, demo/) behind the windowed reward and rates
+log_every_s: 10           # seconds between metrics.csv rows (and status lines)
+checkpoint_every_s: 120   # seconds between last.pt writes (and one at the end; final.pt at a clean end)
+progress: auto            # tqdm bar on stderr: auto (only on a terminal) | true | false (status lines instead)
+start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
+
+hydra:
+  run:
+    # a resumed run continues in its own directory
+    dir: ${pomrl_run_dir:${resume},runs/${now:%Y-%m-%d_%H-%M-%S}_${opp.name}_k${k}_r${rollouts}_s${seed}}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}
+  output_subdir: null     # no .hydra/ dir: the run writes config.yaml itself after validation
+  job:
+    chdir: false

@@ -1,0 +1,8 @@
+# the paper's network (appendix): 4 conv x 32 filters 3x3 stride 1 pad 1, dense 128, softmax policy + linear value
+name: paper               # model name (informational)
+channels: 32              # filters per conv layer; paper: 32
+conv_layers: 4            # conv layers; paper: 4
+kernel_size: 3            # conv kernel (odd; padding keeps 8x8); paper: 3
+hidden: 128               # dense layer units; paper: 128
+activation: relu          # relu | elu | tanh; paper: -
+masked_actions: false     # true: MaskedCategorical on the env's action_mask; paper: false (plain softmax)

@@ -1,0 +1,165 @@
+"""Validation of the train config (before any process starts or any file is written) and resume checks."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..models import model_options
+from ..objectives import loss_options
+
+#: top-level keys a resumed run may change (budgets and reporting); every other key must match the run's
+RESUME_MUTABLE = {
+    "total_frames",
+    "time_limit_s",
+    "resume",
+    "log_every_s",
+    "checkpoint_every_s",
+    "progress",
+    "logger",
+    "stats_window",
+}
+ALGOS = ("a3c", "pi_a3c")
+DEMOS = ("mcts", "none")
+ROLLOUT_MODES = ("loop", "collector")
+LOGGERS = ("csv", "tensorboard")
+
+
+def _int(cfg: Mapping, key: str, lo: int, what: str) -> int:
+    v = cfg.get(key)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"{what}{key} must be an integer, got {v!r}")
+    if v < lo:
+        raise ValueError(f"{what}{key} must be >= {lo}, got {v}")
+    return v
+
+
+def _num(cfg: Mapping, key: str, lo: float, what: str, strict: bool = False) -> float:
+    v = cfg.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{what}{key} must be a finite number, got {v!r}")
+    if v < lo or (strict and v == lo):
+        raise ValueError(f"{what}{key} must be {'>' if strict else '>='} {lo}, got {v}")
+    return float(v)
+
+
+def validate_train_config(cfg: Mapping[str, Any]) -> None:
+    """Check a resolved train config (a plain mapping); ValueError with one line naming the problem."""
+    from ..agents import OPPONENTS
+    from ..sim.constants import START_MODES, TIE_MODES
+
+    for group in ("env", "opp", "demo", "algo", "model", "logger"):
+        if not isinstance(cfg.get(group), Mapping):
+            raise ValueError(f"config group {group!r} is missing")
+    workers = _int(cfg, "workers", 1, "")
+    k = _int(cfg, "k", 0, "")
+    if k > workers:
+        raise ValueError(f"k={k} demonstrators but only workers={workers}: k must be <= workers")
+    _int(cfg, "rollouts", 1, "")
+    _int(cfg, "seed", 0, "")
+    frames = _int(cfg, "total_frames", 0, "")
+    limit = _num(cfg, "time_limit_s", 0.0, "")
+    if frames == 0 and limit == 0:
+        raise ValueError("no budget: set total_frames > 0 or time_limit_s > 0")
+    _num(cfg, "log_every_s", 0.0, "", strict=True)
+    _num(cfg, "checkpoint_every_s", 0.0, "", strict=True)
+    _int(cfg, "stats_window", 1, "")
+    if cfg.get("progress") not in ("auto", True, False):
+        raise ValueError(f"progress must be auto | true | false, got {cfg.get('progress')!r}")
+    if cfg.get("start_method", "spawn") not in ("spawn", "fork", "forkserver"):
+        raise ValueError(f"start_method must be spawn | fork | forkserver, got {cfg.get('start_method')!r}")
+
+    opp = cfg["opp"].get("name")
+    if opp not in OPPONENTS:
+        raise ValueError(f"unknown opponent {opp!r}; expected one of {sorted(OPPONENTS)}")
+    env = cfg["env"]
+    _int(env, "num_envs", 1, "env.")
+    if env.get("start_mode") not in START_MODES:
+        raise ValueError(f"env.start_mode must be one of {sorted(START_MODES)}, got {env.get('start_mode')!r}")
+    if env.get("tie_mode") not in TIE_MODES:
+        raise ValueError(f"env.tie_mode must be one of {sorted(TIE_MODES)}, got {env.get('tie_mode')!r}")
+    if env.get("learner_seat") not in ("random", 0, 1):
+        raise ValueError(f"env.learner_seat must be random | 0 | 1, got {env.get('learner_seat')!r}")
+
+    demo = cfg["demo"]
+    if demo.get("name") not in DEMOS:
+        raise ValueError(f"unknown demonstrator {demo.get('name')!r}; expected one of {list(DEMOS)}")
+    _int(demo, "rollouts", 1, "demo.")
+    _int(demo, "depth", 1, "demo.")
+    _num(demo, "c", 0.0, "demo.")
+    if demo.get("rollout_policy") not in ("random", "network"):
+        raise ValueError(f"demo.rollout_policy must be random | network, got {demo.get('rollout_policy')!r}")
+    algo = cfg["algo"]
+    if algo.get("name") not in ALGOS:
+        raise ValueError(f"unknown algo {algo.get('name')!r}; expected one of {list(ALGOS)}")
+    if k > 0 and demo["name"] == "none":
+        raise ValueError(f"k={k} demonstrators need a demonstrator: use demo=mcts (or k=0 for plain A3C)")
+    if k > 0 and algo["name"] == "a3c":
+        raise ValueError(f"algo=a3c has no demonstrators but k={k}: use k=0 (or algo=pi_a3c)")
+    loss_options(algo)
+    _int(algo, "t_max", 1, "algo.")
+    _num(algo, "lr", 0.0, "algo.", strict=True)
+    _num(algo, "adam_eps", 0.0, "algo.", strict=True)
+    _num(algo, "weight_decay", 0.0, "algo.")
+    if algo.get("max_grad_norm") is not None:
+        _num(algo, "max_grad_norm", 0.0, "algo.", strict=True)
+    if algo.get("rollout") not in ROLLOUT_MODES:
+        raise ValueError(f"algo.rollout must be one of {list(ROLLOUT_MODES)}, got {algo.get('rollout')!r}")
+    model_options(cfg["model"])
+
+    backend = cfg["logger"].get("backend")
+    if backend not in LOGGERS:
+        raise ValueError(f"unknown logger {backend!r}; expected one of {list(LOGGERS)}")
+    if backend == "tensorboard":
+        try:
+            import tensorboard  # noqa: F401
+        except ImportError:
+            raise ValueError(
+                "logger=tensorboard needs the tensorboard package (pip install 'pomrl[tensorboard]')"
+            ) from None
+
+
+def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """The dotted keys where two configs differ, ignoring :data:`RESUME_MUTABLE` top-level keys."""
+    out = []
+    for key in sorted(set(saved) | set(current)):
+        if not prefix and key in RESUME_MUTABLE:
+            continue
+        a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            out += config_differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key}")
+    return out
+
+
+def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, Any]:
+    """Load ``<run_dir>/last.pt`` and check the config; returns the checkpoint. ValueError (one line) if the
+    directory or its checkpoint is missing or unreadable, or its config differs (other than budgets and
+    reporting)."""
+    from ..checkpoint import LAST, load_checkpoint
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"resume={run_dir}: no such run directory")
+    if not (run_dir / LAST).is_file():
+        raise ValueError(f"resume={run_dir}: no checkpoint {run_dir / LAST}")
+    ckpt = load_checkpoint(run_dir / LAST)
+    diffs = config_differences(ckpt["config"], current)
+    if diffs:
+        key = diffs[0]
+        a, b = _get(ckpt["config"], key), _get(current, key)
+        more = f" (and {len(diffs) - 1} more)" if len(diffs) > 1 else ""
+        raise ValueError(f"resume={run_dir}: config differs from the run's at {key}: run {a!r}, now {b!r}{more}")
+    return ckpt
+
+
+def _get(cfg: Mapping, dotted: str):
+    node: Any = cfg
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return "<missing>"
+        node = node[part]
+    return node

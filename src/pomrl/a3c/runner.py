@@ -1,0 +1,335 @@
+"""The parent process of a Hogwild run: shared model and optimiser, worker processes, metrics, checkpoints.
+
+:func:`run_training` starts ``workers`` spawned processes (:func:`pomrl.a3c.worker.run_worker`), ranks
+``0..k-1`` demonstrators, and then only watches: it drains the workers' queue (episode records and loss terms),
+writes one ``metrics.csv`` row every ``log_every_s`` (plus TensorBoard scalars with ``logger=tensorboard``),
+shows a tqdm bar (or prints a status line per row when stderr is not a terminal) and writes ``last.pt``
+every ``checkpoint_every_s``. It stops on the frame budget (the workers stop themselves), the wall-time
+budget, a worker failure (its traceback is printed; never a hang: a worker that dies without a word is noticed
+from its exit code) or SIGINT / SIGTERM (the workers ignore SIGINT; the parent raises the stop flag, joins
+them and writes the final checkpoint; a second signal terminates them at once).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import queue as queue_mod
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..checkpoint import FINAL, LAST, save_checkpoint
+from ..models import make_actor_critic
+from .factories import make_demonstrator, make_worker_env
+from .metrics import CSVWriter, Metrics
+from .shared import SharedAdam, make_counters
+from .worker import WorkerSpec, run_worker
+
+METRICS_FILE = "metrics.csv"
+JOIN_TIMEOUT_S = 60.0
+
+
+@dataclass
+class RunResult:
+    """How a run ended: ``status`` is finished | interrupted | failed."""
+
+    status: str
+    frames: int
+    episodes: int
+    updates: int
+    wall_s: float
+    run_dir: Path
+    error: str | None = None
+    last_row: dict[str, float] | None = None
+
+
+def worker_seeds(seed: int, segment: int, workers: int) -> list[int]:
+    """Per-worker seeds derived from the run seed (``SeedSequence(seed, spawn_key=(segment,)).spawn``); segment
+    ``n`` is the n-th resume of the run."""
+    children = np.random.SeedSequence(seed, spawn_key=(segment,)).spawn(workers)
+    return [int(c.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+class _Signals:
+    """Turns SIGINT / SIGTERM into flags while installed (the parent's graceful-stop switch)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.previous: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        self.count += 1
+
+    def install(self) -> None:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self.previous[s] = signal.signal(s, self._handler)
+
+    def restore(self) -> None:
+        for s, h in self.previous.items():
+            signal.signal(s, h)
+        self.previous = {}
+
+
+def _start_workers(ctx, specs, model, optimizer, counters, queue, lock) -> list:
+    """Start the worker processes with SIGINT ignored (spawned children inherit the ignored disposition, so a
+    Ctrl-C during their start-up cannot kill them half-way)."""
+    prev = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        procs = []
+        for spec in specs:
+            p = ctx.Process(
+                target=run_worker,
+                args=(spec, model, optimizer, counters, queue, lock),
+                name=f"pomrl-worker-{spec.rank}",
+                daemon=True,
+            )
+            p.start()
+            procs.append(p)
+        return procs
+    finally:
+        signal.signal(signal.SIGINT, prev)
+
+
+def _fmt(v: float, spec: str = ".2f") -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def status_line(row: dict[str, float]) -> str:
+    """The one-line progress report printed per log row when there is no progress bar."""
+    parts = [
+        f"[{row['wall_s']:.0f}s] frames {int(row['frames']):,} ({_fmt(row['fps'], ',.0f')}/s)",
+        f"episodes {int(row['episodes']):,}",
+        f"train reward {_fmt(row['train/reward_mean'])} win {_fmt(row['train/win_rate'])}"
+        f" suicide {_fmt(row['train/suicide_rate'])}",
+    ]
+    if not math.isnan(row["demo/frames"]) and row["demo/frames"] > 0:
+        parts.append(f"demo reward {_fmt(row['demo/reward_mean'])} imitation {_fmt(row['demo/loss_imitation'], '.3f')}")
+    return " | ".join(parts)
+
+
+def run_training(
+    cfg: dict[str, Any],
+    run_dir: str | Path,
+    *,
+    resume_ckpt: dict[str, Any] | None = None,
+    env_factory: Callable = make_worker_env,
+    demo_factory: Callable = make_demonstrator,
+    stream=None,
+) -> RunResult:
+    """Run (or continue, with ``resume_ckpt``) one A3C / PI-A3C training in ``run_dir``; see the module docstring.
+
+    ``cfg`` is the resolved, validated train config (a plain dict). Returns a :class:`RunResult`.
+    """
+    stream = stream if stream is not None else sys.stderr
+    run_dir = Path(run_dir)
+    torch.set_num_threads(1)
+    algo = cfg["algo"]
+    workers, k = int(cfg["workers"]), int(cfg["k"])
+
+    model = make_actor_critic(cfg["model"])
+    start = {"frames": 0, "episodes": 0, "updates": 0, "wall_s": 0.0, "segment": -1, "metrics": {}}
+    if resume_ckpt is not None:
+        model.load_state_dict(resume_ckpt["model"])
+        start.update(resume_ckpt["counters"])
+    segment = int(start["segment"]) + 1
+    model.share_memory()
+    optimizer = SharedAdam(
+        model.parameters(), lr=float(algo["lr"]), eps=float(algo["adam_eps"]), weight_decay=float(algo["weight_decay"])
+    )
+    if resume_ckpt is not None:
+        optimizer.load_state_dict(resume_ckpt["optimizer"])
+        if "rng" in resume_ckpt and "torch" in resume_ckpt["rng"]:
+            torch.set_rng_state(resume_ckpt["rng"]["torch"])
+
+    ctx = mp.get_context(cfg.get("start_method", "spawn"))
+    counters = make_counters(ctx, int(start["frames"]), int(start["episodes"]), int(start["updates"]))
+    msgs = ctx.Queue()
+    lock = ctx.Lock() if algo.get("lock_updates") else None
+    seeds = worker_seeds(int(cfg["seed"]), segment, workers)
+    specs = [
+        WorkerSpec(rank=r, is_demo=r < k, seed=seeds[r], cfg=cfg, env_factory=env_factory, demo_factory=demo_factory)
+        for r in range(workers)
+    ]
+    metrics = Metrics(int(cfg["stats_window"]))
+    metrics.load_state(start.get("metrics", {}))
+    csv_out = CSVWriter(run_dir / METRICS_FILE)
+    tb = None
+    if cfg["logger"]["backend"] == "tensorboard":
+        from torchrl.record.loggers.tensorboard import TensorboardLogger
+
+        tb = TensorboardLogger(exp_name="tb", log_dir=str(run_dir))
+
+    total_frames = int(cfg["total_frames"])
+    time_limit = float(cfg["time_limit_s"])
+    wall0 = float(start["wall_s"])
+    t0 = time.monotonic()
+
+    def wall() -> float:
+        return wall0 + time.monotonic() - t0
+
+    def payload() -> dict[str, Any]:
+        return {
+            "model": model.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "counters": {
+                "frames": counters.frames.value,
+                "episodes": counters.episodes.value,
+                "updates": counters.updates.value,
+                "wall_s": wall(),
+                "segment": segment,
+                "metrics": metrics.state(),
+            },
+            "config": cfg,
+            "rng": {"torch": torch.get_rng_state(), "seed": int(cfg["seed"]), "segment": segment},
+        }
+
+    bar = None
+    use_bar = cfg.get("progress", "auto")
+    use_bar = bool(stream.isatty()) if use_bar == "auto" else bool(use_bar)
+    if use_bar:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=total_frames or None,
+            initial=int(start["frames"]),
+            unit="frame",
+            unit_scale=True,
+            file=stream,
+            dynamic_ncols=True,
+        )
+
+    error: str | None = None
+    signals = _Signals()
+    signals.install()
+    procs = _start_workers(ctx, specs, model, optimizer, counters, msgs, lock)
+    print(
+        f"pomrl.train: {workers} workers ({k} demonstrators), {cfg['env']['num_envs']} games each, "
+        f"opp={cfg['opp']['name']} -> {run_dir}",
+        file=stream,
+        flush=True,
+    )
+
+    def handle(msg) -> None:
+        nonlocal error
+        kind, rank, body = msg
+        if kind == "update":
+            is_demo, frames, logs, records = body
+            metrics.add_update(is_demo, frames, logs, records)
+        elif kind == "error" and error is None:
+            error = f"worker {rank} failed:\n{body}"
+
+    def drain(timeout: float) -> None:
+        try:
+            handle(msgs.get(timeout=timeout))
+            while True:
+                handle(msgs.get_nowait())
+        except queue_mod.Empty:
+            pass
+
+    last = {"t": time.monotonic(), "frames": int(start["frames"])}
+    last_row: dict[str, float] | None = None
+
+    def log_row() -> dict[str, float]:
+        now, frames = time.monotonic(), counters.frames.value
+        fps = (frames - last["frames"]) / max(now - last["t"], 1e-9)
+        last.update(t=now, frames=frames)
+        row = metrics.row(frames, counters.episodes.value, counters.updates.value, wall(), round(fps, 1))
+        csv_out.write(row)
+        if tb is not None:
+            for key, v in row.items():
+                if key != "frames" and not (isinstance(v, float) and math.isnan(v)):
+                    tb.log_scalar(key, v, step=frames)
+        if bar is not None:
+            bar.update(frames - bar.n)
+            bar.set_postfix_str(
+                f"fps {fps:,.0f} reward {_fmt(row['train/reward_mean'])} win {_fmt(row['train/win_rate'])}"
+            )
+        else:
+            print(status_line(row), file=stream, flush=True)
+        return row
+
+    status = "finished"
+    next_log = time.monotonic() + float(cfg["log_every_s"])
+    next_ckpt = time.monotonic() + float(cfg["checkpoint_every_s"])
+    try:
+        while True:
+            drain(0.2)
+            if error is not None:
+                status = "failed"
+                break
+            if signals.count:
+                status = "interrupted"
+                break
+            if time_limit > 0 and wall() >= time_limit:
+                break
+            codes = [p.exitcode for p in procs]
+            dead = [(r, c) for r, c in enumerate(codes) if c not in (None, 0)]
+            if dead:
+                drain(1.0)  # the worker's own traceback, if it managed to send it
+                r, c = dead[0]
+                error = error or f"worker {r} died with exit code {c} (no traceback: killed by a signal?)"
+                status = "failed"
+                break
+            if all(c == 0 for c in codes):
+                break
+            now = time.monotonic()
+            if now >= next_log:
+                last_row = log_row()
+                next_log = now + float(cfg["log_every_s"])
+            elif bar is not None:
+                bar.update(counters.frames.value - bar.n)
+            if now >= next_ckpt:
+                save_checkpoint(run_dir / LAST, payload())
+                next_ckpt = now + float(cfg["checkpoint_every_s"])
+    finally:
+        counters.stop.set()
+        deadline = time.monotonic() + JOIN_TIMEOUT_S
+        seen = signals.count
+        while any(p.is_alive() for p in procs) and time.monotonic() < deadline and signals.count <= max(seen, 1):
+            drain(0.1)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(5.0)
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        drain(0.01)
+        signals.restore()
+        if bar is not None:
+            bar.update(counters.frames.value - bar.n)
+            bar.close()
+
+    if last_row is None or counters.frames.value != last["frames"]:
+        last_row = log_row()
+    csv_out.close()
+    save_checkpoint(run_dir / LAST, payload())
+    if status != "failed":
+        save_checkpoint(run_dir / FINAL, payload())
+    if tb is not None:
+        tb.experiment.flush()
+    if error is not None:
+        print(error.rstrip(), file=stream, flush=True)
+        print("pomrl.train: stopped, a worker failed (traceback above); last.pt written", file=stream, flush=True)
+    elif status == "interrupted":
+        print(f"pomrl.train: interrupted; checkpoint written to {run_dir / LAST}", file=stream, flush=True)
+    msgs.close()
+    return RunResult(
+        status=status,
+        frames=counters.frames.value,
+        episodes=counters.episodes.value,
+        updates=counters.updates.value,
+        wall_s=wall(),
+        run_dir=run_dir,
+        error=error,
+        last_row=last_row,
+    )

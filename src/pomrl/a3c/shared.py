@@ -1,0 +1,87 @@
+"""What the Hogwild workers share: the global model, an Adam whose moments live in shared memory, counters."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import nn
+
+
+class SharedAdam(torch.optim.Adam):
+    """``torch.optim.Adam`` with its state (step, exp_avg, exp_avg_sq) allocated eagerly in shared memory.
+
+    Every worker process steps the same moments (Hogwild: no lock unless the caller takes one). The parameters
+    must be shared already (``model.share_memory()``). After :meth:`load_state_dict` (resume) the loaded state
+    is moved to shared memory again, so load before starting the workers.
+    """
+
+    def __init__(self, params, lr: float = 1e-4, eps: float = 1e-5, weight_decay: float = 1e-5, **kwargs: Any):
+        super().__init__(params, lr=lr, eps=eps, weight_decay=weight_decay, foreach=False, **kwargs)
+        for group in self.param_groups:
+            for p in group["params"]:
+                state = self.state[p]
+                state["step"] = torch.zeros((), dtype=torch.float32)
+                state["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                state["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+        self.share_memory()
+
+    def share_memory(self) -> SharedAdam:
+        """Move every state tensor to shared memory (in place); returns self."""
+        for state in self.state.values():
+            for value in state.values():
+                if torch.is_tensor(value):
+                    value.share_memory_()
+        return self
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Load an Adam state dict (e.g. from a checkpoint) and share the loaded tensors."""
+        super().load_state_dict(state_dict)
+        self.share_memory()
+
+
+@dataclass
+class SharedCounters:
+    """Global counters across processes: env frames (learner steps, all games, all workers), finished episodes,
+    optimiser updates, and the stop flag the parent raises."""
+
+    frames: Any
+    episodes: Any
+    updates: Any
+    stop: Any
+
+    def add(self, frames: int, episodes: int, updates: int = 1) -> int:
+        """Add to the counters; returns the new frame count."""
+        with self.frames.get_lock():
+            self.frames.value += frames
+            total = self.frames.value
+        if episodes:
+            with self.episodes.get_lock():
+                self.episodes.value += episodes
+        with self.updates.get_lock():
+            self.updates.value += updates
+        return total
+
+
+def make_counters(ctx: mp.context.BaseContext, frames: int = 0, episodes: int = 0, updates: int = 0):
+    """Counters (64-bit ``mp.Value``) starting at the given values (a resumed run continues its counts)."""
+    return SharedCounters(
+        frames=ctx.Value("q", frames),
+        episodes=ctx.Value("q", episodes),
+        updates=ctx.Value("q", updates),
+        stop=ctx.Event(),
+    )
+
+
+def share_model(model: nn.Module) -> nn.Module:
+    """Move ``model``'s parameters and buffers to shared memory (in place); returns it."""
+    return model.share_memory()
+
+
+def push_gradients(local: nn.Module, shared: nn.Module) -> None:
+    """Point the shared parameters' ``.grad`` at the local gradients (re-pointed on every update: each backward
+    allocates new grad tensors, so assigning once would go stale)."""
+    for lp, gp in zip(local.parameters(), shared.parameters()):
+        gp._grad = lp.grad

@@ -1,0 +1,186 @@
+"""One Hogwild A3C worker process: its own env, a local model copy, rollouts of t_max steps, gradient pushes.
+
+The worker function :func:`run_worker` is module-level so that ``spawn`` can pickle it by reference. A worker
+
+1. builds its env (``num_envs`` games; batched inference is what makes few cores fast), its local model and its
+   losses; a demonstrator worker (rank < k) also builds its ``UCTDemonstrator`` behaviour policy;
+2. loops: copy the global weights into the local model; act ``t_max`` steps in every game (the policy samples;
+   a demonstrator acts with the planner); compute the A3C loss (plus the imitation term on demonstrators) on
+   the ``[num_envs, t_max]`` window; backward; clip; point the shared parameters' grads at the local grads; step
+   the shared Adam; count frames and episodes; report to the parent;
+3. stops when the parent raises the stop flag or the global frame budget is spent.
+
+Errors are reported to the parent as ``("error", rank, traceback)``; SIGINT is ignored (the parent handles
+Ctrl-C and stops the workers through the stop flag).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torch import nn
+from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+
+from ..models import ActingPolicy, make_actor_critic
+from ..objectives import a3c_loss, make_a3c_losses
+from .shared import SharedCounters, push_gradients
+
+STEP_KEYS = ["observation", "action"]
+NEXT_KEYS = ["observation", "reward", "done", "terminated", "truncated", "episode_reward", "outcome", "suicide"]
+
+
+@dataclass
+class WorkerSpec:
+    """What a worker needs besides the shared objects (picklable: plain config and module-level factories).
+
+    ``env_factory(cfg, num_envs, seed) -> EnvBase``; ``demo_factory(cfg, seed, local_model) -> policy module``.
+    """
+
+    rank: int
+    is_demo: bool
+    seed: int
+    cfg: dict[str, Any]
+    env_factory: Callable[..., EnvBase]
+    demo_factory: Callable[..., TensorDictModuleBase] | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def sync_local(local: nn.Module, shared: nn.Module) -> None:
+    """Copy the global (shared) weights into the local model."""
+    with torch.no_grad():
+        for lp, gp in zip(local.parameters(), shared.parameters()):
+            lp.copy_(gp)
+
+
+def step_keys(masked: bool, is_demo: bool) -> tuple[list, list]:
+    """The root and ``next`` keys a window keeps (everything the loss and the episode statistics read)."""
+    root = list(STEP_KEYS) + (["action_mask"] if masked else []) + (["expert_action"] if is_demo else [])
+    return root, list(NEXT_KEYS)
+
+
+def collect_window(
+    env: EnvBase, policy: TensorDictModuleBase, td: TensorDictBase, t_max: int, keys: list
+) -> tuple[TensorDictBase, TensorDictBase]:
+    """Act ``t_max`` steps in every game with ``env.step_and_maybe_reset``; returns the ``[B, t_max]`` window
+    (time last) and the root TensorDict to continue from."""
+    steps = []
+    for _ in range(t_max):
+        td = policy(td)
+        td, td_next = env.step_and_maybe_reset(td)
+        steps.append(td.select(*keys, strict=False))
+        td = td_next
+    return torch.stack(steps, dim=-1), td
+
+
+class EpisodeTracker:
+    """Per-game step counters; turns a window's done steps into (reward, outcome, suicide, length) records."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.length = np.zeros(num_envs, dtype=np.int64)
+
+    def records(self, batch: TensorDictBase) -> np.ndarray:
+        done = batch.get(("next", "done")).reshape(batch.shape).numpy()
+        reward = batch.get(("next", "episode_reward")).reshape(batch.shape).numpy()
+        outcome = batch.get(("next", "outcome")).reshape(batch.shape).numpy()
+        suicide = batch.get(("next", "suicide")).reshape(batch.shape).numpy()
+        out = []
+        for t in range(batch.shape[1]):
+            self.length += 1
+            ended = done[:, t]
+            if ended.any():
+                for b in np.flatnonzero(ended):
+                    out.append((reward[b, t], outcome[b, t], float(suicide[b, t]), self.length[b]))
+                self.length[ended] = 0
+        return np.array(out, dtype=np.float64).reshape(-1, 4)
+
+
+def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch: int):
+    """A single-process torchrl ``Collector`` over ``env`` (policy held by reference: weight copies into the local
+    model are seen at once), endless."""
+    from torchrl.collectors import Collector
+
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=-1,
+        exploration_type=ExplorationType.RANDOM,
+    )
+
+
+def run_worker(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: SharedCounters, queue, lock) -> None:
+    """The body of one worker process (see the module docstring)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        _work(spec, shared_model, optimizer, counters, queue, lock)
+    except BaseException:
+        queue.put(("error", spec.rank, traceback.format_exc()))
+        sys.exit(1)
+    queue.put(("done", spec.rank, None))
+
+
+def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: SharedCounters, queue, lock) -> None:
+    cfg = spec.cfg
+    algo = cfg["algo"]
+    torch.set_num_threads(int(cfg.get("threads_per_worker", 1)))
+    seeds = np.random.SeedSequence(spec.seed).generate_state(3)
+    torch.manual_seed(int(seeds[0]))
+    num_envs = int(cfg["env"]["num_envs"])
+    env = spec.env_factory(cfg, num_envs, int(seeds[1]))
+    model = make_actor_critic(cfg["model"])
+    sync_local(model, shared_model)
+    losses = make_a3c_losses(model, algo)
+    masked = bool(cfg["model"].get("masked_actions", False))
+    if spec.is_demo:
+        behaviour = spec.demo_factory(cfg, int(seeds[2]), model)
+    else:
+        behaviour = ActingPolicy(model, masked=masked)
+    t_max = int(algo["t_max"])
+    total_frames = int(cfg["total_frames"])
+    max_norm = algo.get("max_grad_norm")
+    root_keys, next_keys = step_keys(masked, spec.is_demo)
+    keys = root_keys + [("next", k) for k in next_keys]
+    episodes = EpisodeTracker(num_envs)
+    use_collector = algo.get("rollout", "loop") == "collector"
+    if use_collector:
+        collector = make_collector(env, behaviour, t_max * num_envs)
+        batches = iter(collector)
+    else:
+        td = env.reset()
+    queue.put(("ready", spec.rank, None))
+    update_lock = lock if lock is not None else contextlib.nullcontext()
+    try:
+        while not counters.stop.is_set():
+            sync_local(model, shared_model)
+            if use_collector:
+                batch = next(batches).select(*keys, strict=False)
+            else:
+                with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+                    batch, td = collect_window(env, behaviour, td, t_max, keys)
+            loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo)
+            model.zero_grad(set_to_none=True)
+            loss.backward()
+            if max_norm:
+                logs["grad_norm"] = float(nn.utils.clip_grad_norm_(model.parameters(), float(max_norm)))
+            with update_lock:
+                push_gradients(model, shared_model)
+                optimizer.step()
+            records = episodes.records(batch)
+            frames = counters.add(batch.numel(), len(records))
+            queue.put(("update", spec.rank, (spec.is_demo, batch.numel(), logs, records)))
+            if total_frames > 0 and frames >= total_frames:
+                break
+    finally:
+        if use_collector:
+            collector.shutdown()
+        env.close()

@@ -1,0 +1,176 @@
+"""Training checkpoints: atomic save, validated load, and :func:`load_policy` for evaluation and play.
+
+A checkpoint is a ``torch.save`` of a plain dict (loadable with ``weights_only=True``)::
+
+    format "pomrl-a3c", version 1, model (state dict), optimizer (SharedAdam state dict),
+    counters {frames, episodes, updates, wall_s, segment, metrics...}, config (the resolved train config),
+    rng {torch (the parent's torch RNG state), seed, segment}
+
+Workers' random streams are derived from ``(seed, segment)`` (``numpy.random.SeedSequence``); a resumed run
+starts the next segment, so its streams are fresh and reproducible from the checkpoint, not a replay of the
+streams the interrupted workers were in the middle of (Hogwild updates are not reproducible anyway).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+FORMAT = "pomrl-a3c"
+VERSION = 1
+LAST = "last.pt"
+FINAL = "final.pt"
+
+
+def save_checkpoint(path: str | os.PathLike, payload: Mapping[str, Any]) -> Path:
+    """Write ``payload`` (plus format and version) to ``path`` atomically: a temp file in the same directory,
+    flushed and fsynced, then ``os.replace``; a reader never sees a partial file."""
+    path = Path(path)
+    data = {"format": FORMAT, "version": VERSION, **payload}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
+        with os.fdopen(fd, "wb") as f:
+            torch.save(data, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Load and check a checkpoint; ValueError (one line, naming the file) if it is missing, truncated, corrupt,
+    or not a pomrl checkpoint."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"checkpoint {path}: no such file")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncated zip, foreign pickle, random bytes ...
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"checkpoint {path}: unreadable (truncated or not a torch file): {msg}") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"checkpoint {path}: not a pomrl training checkpoint (format {FORMAT!r} expected)")
+    if data.get("version") != VERSION:
+        raise ValueError(f"checkpoint {path}: version {data.get('version')!r}, this code reads version {VERSION}")
+    for key in ("model", "optimizer", "counters", "config"):
+        if key not in data:
+            raise ValueError(f"checkpoint {path}: missing {key!r}")
+    return data
+
+
+def find_checkpoint(path: str | os.PathLike) -> Path:
+    """``path`` itself if it is a file, else ``<path>/last.pt``."""
+    path = Path(path)
+    return path if path.is_file() else path / LAST
+
+
+class CheckpointPolicy:
+    """A trained policy as an agent: ``policy(states [B, S] int16, seats [B] or int) -> actions [B] int64``.
+
+    Keeps, per game slot ``b``, the previous state and the feature tracker that the 28 planes need (the enemy's
+    ammo, blast strength and kick are learned from what is seen between consecutive states). A slot whose state
+    is a game start (``step_count == 0``) or does not follow its previous state by exactly one step starts a new
+    tracker, so a caller needs no reset call; :meth:`reset` forces it. ``greedy=True`` takes the most likely
+    action, else actions are sampled with the policy's own seeded generator. The forward pass runs with
+    ``threads`` torch threads (1 by default: at a few games per call extra threads only contend; measured
+    1.1 ms vs 35 ms per B=1 call with 2 threads on a busy 2-core machine).
+    """
+
+    def __init__(
+        self, model: torch.nn.Module, greedy: bool = True, seed: int = 0, masked: bool = False, threads: int = 1
+    ) -> None:
+        self.model = model.eval()
+        self.threads = threads
+        self.policy = model.get_policy_operator()
+        self.greedy = greedy
+        self.masked = masked
+        self.generator = torch.Generator().manual_seed(seed)
+        self.prev: np.ndarray | None = None
+        self.trackers: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget every slot's history."""
+        self.prev = self.trackers = None
+
+    def __call__(self, states: np.ndarray, seats) -> np.ndarray:
+        """The actions (int64 [B]) for the games ``states`` [B, S] played from ``seats`` (int or [B])."""
+        probs = self.probs(states, seats)
+        if self.greedy:
+            return probs.argmax(-1).numpy().astype(np.int64)
+        return torch.multinomial(probs, 1, generator=self.generator).squeeze(-1).numpy().astype(np.int64)
+
+    @torch.no_grad()
+    def probs(self, states: np.ndarray, seats) -> torch.Tensor:
+        """The policy's action probabilities (float32 [B, 6]); advances the per-slot trackers."""
+        from tensordict import TensorDict
+
+        from .features import (
+            action_mask_batch,
+            featurize_batch,
+            new_planes,
+            new_trackers,
+            reset_tracker_batch,
+            update_tracker_batch,
+        )
+        from .sim.constants import OFF_STEP
+
+        states = np.ascontiguousarray(states, dtype=np.int16)
+        if states.ndim != 2:
+            raise ValueError(f"states: expected [B, STATE_SIZE] int16, got shape {states.shape}")
+        n = states.shape[0]
+        seats = np.ascontiguousarray(np.broadcast_to(np.asarray(seats, dtype=np.int64), (n,)))
+        if self.prev is None or self.prev.shape[0] != n:
+            self.prev = states.copy()
+            self.trackers = new_trackers(n)
+        fresh = (states[:, OFF_STEP] == 0) | (states[:, OFF_STEP] != self.prev[:, OFF_STEP] + 1)
+        reset_tracker_batch(self.trackers, fresh)
+        self.prev[fresh] = states[fresh]
+        update_tracker_batch(self.trackers, self.prev, states, seats)  # a fresh slot: prev == state, no-op
+        self.prev[:] = states
+        planes = new_planes(n)
+        featurize_batch(states, self.trackers, seats, planes)
+        data = {"observation": torch.from_numpy(planes)}
+        if self.masked:
+            mask = np.zeros((n, 6), dtype=np.bool_)
+            action_mask_batch(states, seats, mask)
+            data["action_mask"] = torch.from_numpy(mask)
+        threads = torch.get_num_threads()
+        torch.set_num_threads(self.threads)  # small batches are latency-bound: more threads only contend
+        try:
+            logits = self.policy.get_dist(TensorDict(data, batch_size=[n])).logits
+        finally:
+            torch.set_num_threads(threads)
+        return torch.softmax(logits, -1)
+
+
+def load_policy(ckpt_path: str | os.PathLike, greedy: bool = True, seed: int = 0) -> CheckpointPolicy:
+    """The policy stored in a training checkpoint (a file or a run directory, which means its ``last.pt``).
+
+    Returns a :class:`CheckpointPolicy`: ``policy(states, seats) -> actions`` (numpy), with features and the
+    opponent tracker handled inside (new games are detected from the states' step counts).
+    """
+    from .models import make_actor_critic
+
+    data = load_checkpoint(find_checkpoint(ckpt_path))
+    model_cfg = data["config"].get("model", {})
+    model = make_actor_critic(model_cfg)
+    model.load_state_dict(data["model"])
+    return CheckpointPolicy(model, greedy=greedy, seed=seed, masked=bool(model_cfg.get("masked_actions", False)))

@@ -1,0 +1,126 @@
+"""Train A3C / PI-A3C: ``python -m pomrl.train [opp=static] [k=1] [rollouts=75] [seed=0] [key=value ...]``.
+
+Reads top to bottom: check the command line's config-group choices, let Hydra compose ``conf/config.yaml``,
+validate the whole config (and the resumed run, with ``resume=<run dir>``) before any process starts or any
+file is written, write ``config.yaml`` into the run directory, run the Hogwild workers
+(:func:`pomrl.a3c.runner.run_training`), report.
+
+Exit status: 0 finished, 1 a worker failed (its traceback is printed), 2 bad configuration (one line on stderr,
+nothing written), 130 interrupted by SIGINT / SIGTERM (after the final checkpoint). See ``docs/training.md``.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+GROUPS = ("env", "opp", "demo", "algo", "model", "logger")
+INT_KEYS = ("total_frames", "workers", "k", "rollouts", "seed", "stats_window")
+
+
+def _run_dir(resume: Any, default: str) -> str:
+    """Hydra's run dir: the resumed run's own directory, else the default pattern."""
+    return str(resume) if resume not in (None, "", "null", "None") else default
+
+
+OmegaConf.register_new_resolver("pomrl_run_dir", _run_dir, replace=True)
+
+
+class ConfigError(ValueError):
+    """A bad configuration (exit status 2)."""
+
+
+def check_group_choices(argv: list[str]) -> None:
+    """Reject ``group=name`` overrides whose ``conf/<group>/<name>.yaml`` does not exist (one line, not Hydra's
+    multi-line report). Sweep lists (``opp=static,simple``) are checked item by item; sweep functions are left
+    to Hydra."""
+    for arg in argv:
+        if "=" not in arg or arg.startswith(("-", "+", "~", "hydra")):
+            continue
+        key, value = arg.split("=", 1)
+        if key not in GROUPS or "(" in value:
+            continue
+        options = sorted(p.stem for p in (CONF_DIR / key).glob("*.yaml"))
+        for item in value.split(","):
+            if item not in options:
+                what = "opponent" if key == "opp" else key
+                raise ConfigError(f"unknown {what} {item!r} ({key}=); expected one of {options}")
+
+
+def normalise(cfg: dict[str, Any]) -> dict[str, Any]:
+    """Accept integral floats for integer keys (``total_frames=2e6``)."""
+    for key in INT_KEYS:
+        v = cfg.get(key)
+        if isinstance(v, float) and v.is_integer():
+            cfg[key] = int(v)
+    return cfg
+
+
+def _remove_if_empty(run_dir: Path, keep: Any) -> None:
+    """Undo Hydra's early ``mkdir`` of the run directory (and of an empty ``runs/`` above it)."""
+    if keep and Path(str(keep)).resolve() == run_dir.resolve():
+        return
+    for d in (run_dir, run_dir.parent):
+        try:
+            if d.resolve() != Path.cwd().resolve() and d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        except OSError:
+            return
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+def hydra_main(dcfg: DictConfig) -> None:
+    """The Hydra task: validate, then train in the run directory (see the module docstring)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from .a3c.config import check_resume, validate_train_config
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    cfg: dict[str, Any] = {}
+    try:
+        cfg = normalise(OmegaConf.to_container(dcfg, resolve=True))
+        validate_train_config(cfg)
+        ckpt = check_resume(cfg["resume"], cfg) if cfg.get("resume") else None
+    except Exception as e:  # ValueError from validation, omegaconf interpolation errors
+        _remove_if_empty(run_dir, cfg.get("resume"))
+        msg = " ".join(str(e).split())
+        print(f"pomrl.train: error: {msg}", file=sys.stderr)
+        sys.exit(2)
+
+    if ckpt is None:
+        header = f"# pomrl.train config (resolved); command: {shlex.join(sys.argv)}\n"
+        (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(OmegaConf.create(cfg)))
+    from .a3c.runner import run_training
+
+    result = run_training(cfg, run_dir, resume_ckpt=ckpt)
+    reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
+    print(
+        f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "
+        f"{result.updates:,} updates in {result.wall_s:.0f} s; train reward {reward:.3f} "
+        f"(last {cfg['stats_window']} episodes); run dir {run_dir}",
+        file=sys.stderr,
+    )
+    if result.status == "failed":
+        sys.exit(1)
+    if result.status == "interrupted":
+        sys.exit(130)
+
+
+def main() -> None:
+    """Command-line entry: the group-choice check, then Hydra."""
+    try:
+        check_group_choices(sys.argv[1:])
+    except ConfigError as e:
+        print(f"pomrl.train: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    hydra_main()
+
+
+if __name__ == "__main__":
+    main()
