@@ -155,3 +155,25 @@ def test_gif_path():
     assert pl.gif_path("/tmp/pomrl_gif_path/g.gif", 0, 1) == Path("/tmp/pomrl_gif_path/g.gif")
     assert pl.gif_path("/tmp/pomrl_gif_path/g.gif", 3, 4) == Path("/tmp/pomrl_gif_path/g_3.gif")
     assert np.all([pl.gif_path("/tmp/pomrl_gif_path/x", g, 2).suffix == ".gif" for g in (0, 1)])
+
+
+def test_checkpoint_agent(tmp_path):
+    """agent=checkpoint ckpt=PATH (the Makefile's `make play CKPT=...`): an untrained network saved as a checkpoint
+    plays, and its replay conforms. Skipped while the training room's checkpoint agent is not there."""
+    pytest.importorskip("pomrl.a3c.checkpoint_agent")
+    from pomrl.checkpoint import save_checkpoint
+    from pomrl.models import make_actor_critic
+
+    model = make_actor_critic(None)
+    payload = {"model": model.state_dict(), "optimizer": {}, "counters": {"frames": 0}, "config": {"model": {}}}
+    ckpt = save_checkpoint(tmp_path / "last.pt", payload)
+    out = io.StringIO()
+    cfg = _compose(
+        "agent=checkpoint", f"ckpt={ckpt}", "opp=static", "max_steps=10", "ascii=false", f"gif={tmp_path}/c.gif"
+    )
+    (rec,) = pl.play(cfg, out)
+    assert rec["agents"] == ["checkpoint", "static"] and rec["pomrl"]["ckpt"] == str(ckpt)
+    assert _gif_frames(tmp_path / "c.gif") == rec["length"] + 1
+    assert conformance.replay_episode(rec)[2] is None
+    with pytest.raises(ValueError, match="agent=checkpoint needs ckpt"):
+        pl.play(_compose("agent=checkpoint", "ascii=false"), io.StringIO())
