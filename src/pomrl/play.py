@@ -21,6 +21,7 @@ played; the file is validated and every step re-simulated first).
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -256,8 +257,11 @@ def main() -> None:
                 play(cfg)
         except ValueError as e:
             _fail(str(e))
+        except BrokenPipeError:  # the terminal view piped into `head` and the like: stop quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            sys.exit(1)
         except OSError as e:  # an output path that cannot be written
-            _fail(f"{e.filename or ''}: {e.strerror or e}")
+            _fail(f"{e.filename}: {e.strerror}" if e.filename else str(e))
 
     app()
 
