@@ -13,6 +13,7 @@ seed: 0                     # boards and every agent's random stream derive from
 rollouts: 75                # UCT rollouts per move for agent=mcts (demo.rollouts follows it); paper: 75, 150
 opponent_model: random      # how agent=mcts simulates the opponent in its search: random (paper) | static | simple
                             # | safe_random | same (= the real opponent, an ablation)
+rollout_opponent_model: null  # the opponent model in the rollouts only (null: as opponent_model)
 ckpt: null                  # checkpoint path for agent=checkpoint
 log_every: 10               # progress line on stderr every this many games (0: none)
 

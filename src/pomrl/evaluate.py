@@ -87,11 +87,21 @@ class BuiltinAgent:
 class MCTSAgent:
     """UCT (:class:`pomrl.mcts.UCTSearch`) drawing from the game's stream for its seat."""
 
-    def __init__(self, rollouts: int, depth: int, c: float, tie_mode: str, opponent_model: str = "random"):
+    def __init__(
+        self,
+        rollouts: int,
+        depth: int,
+        c: float,
+        tie_mode: str,
+        opponent_model: str = "random",
+        rollout_opponent_model: str | None = None,
+    ):
         from .mcts import UCTSearch
 
         self.name = "mcts"
-        self.search = UCTSearch(rollouts, depth, c, tie_mode, opponent=opponent_model)
+        self.search = UCTSearch(
+            rollouts, depth, c, tie_mode, opponent=opponent_model, rollout_opponent=rollout_opponent_model
+        )
         self.seat = 0
         self.rng = np.zeros((1, 1), dtype=np.uint64)
 
@@ -108,10 +118,11 @@ def _make_mcts(cfg: Any) -> Agent:
         raise ValueError(
             f"demo.rollout_policy={demo.rollout_policy!r}: evaluate runs vanilla UCT (random rollouts) only"
         )
-    model = str(cfg.get("opponent_model", "random"))
-    if model == "same":
-        model = str(cfg.opp.name)
-    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model)
+    models = []
+    for key in ("opponent_model", "rollout_opponent_model"):
+        m = cfg.get(key, None)
+        models.append(str(cfg.opp.name) if m == "same" else (None if m is None else str(m)))
+    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, models[0] or "random", models[1])
 
 
 register_agent("mcts", _make_mcts)
@@ -257,7 +268,12 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
     mode = f"start {cfg.env.start_mode}, ties {cfg.env.tie_mode}"
     what = str(cfg.agent)
     if cfg.agent == "mcts":
-        what += f" ({cfg.demo.rollouts} rollouts, depth {cfg.demo.depth}, opponent model {agent.search.opponent})"
+        what += f" ({cfg.demo.rollouts} rollouts, depth {cfg.demo.depth}, opponent model {agent.search.opponent}"
+        what += (
+            f"/{agent.search.rollout_opponent} in rollouts)"
+            if agent.search.rollout_opponent != agent.search.opponent
+            else ")"
+        )
     print(f"evaluate: {what} vs {cfg.opp.name}, {games} games, seed {cfg.seed}, {mode}", flush=True)
     _warm_up(agent, opp, str(cfg.env.start_mode))
     t0 = time.perf_counter()
@@ -282,6 +298,7 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "tie_mode": str(cfg.env.tie_mode),
         "rollouts": int(cfg.demo.rollouts) if cfg.agent == "mcts" else None,
         "opponent_model": agent.search.opponent if cfg.agent == "mcts" else None,
+        "rollout_opponent_model": agent.search.rollout_opponent if cfg.agent == "mcts" else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {k: res[k].tolist() for k in ("outcome", "timeout", "length", "reward", "seat")},

@@ -212,8 +212,15 @@ def test_the_opponent_model_matters():
         a, visits, values = uct_search(NEXT_TO, 0, rollouts=150, seed=0, opponent=model)
         assert visits.sum() == 150 and np.all(np.abs(values) <= 1)
         assert uct_search(ESCAPE, 0, rollouts=150, seed=0, opponent=model)[0] == UP
+    # a static opponent in the tree but random in the rollouts: the bomb is worth less (the rollout opponent
+    # may walk out of the blast once the tree ends)
+    mixed = [uct_search(NEXT_TO, 0, rollouts=150, seed=k, opponent="static", rollout_opponent="random") for k in SEEDS]
+    pure = [uct_search(NEXT_TO, 0, rollouts=150, seed=k, opponent="static") for k in SEEDS]
+    assert np.mean([q[BOMB_ACTION] for _, _, q in mixed]) < np.mean([q[BOMB_ACTION] for _, _, q in pure]) - 0.2
     with pytest.raises(ValueError, match="opponent"):
         UCTSearch(75, opponent="minimax")
+    with pytest.raises(ValueError, match="rollout_opponent"):
+        UCTSearch(75, rollout_opponent="minimax")
 
 
 def test_tie_mode_changes_the_value_of_a_double_death():

@@ -283,6 +283,7 @@ def search_batch(
     value_sum,
     path,
     opp_kind,
+    roll_kind,
     opp_mem,
     out_actions,
     out_visits,
@@ -290,9 +291,10 @@ def search_batch(
 ):
     """Vanilla UCT with uniform random rollouts for every game ``b`` of ``roots [B, S]``.
 
-    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, ``opp_kind`` the opponent model
-    (an agent kind of :mod:`pomrl.agents`; RANDOM for the paper), the other arrays from a
-    :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
+    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, ``opp_kind`` / ``roll_kind``
+    the opponent model in the tree / in the rollouts (agent kinds of :mod:`pomrl.agents`; RANDOM for the
+    paper), the other arrays from a :class:`SearchWorkspace`; writes ``out_actions [B]``,
+    ``out_visits [B, 6]``, ``out_values [B, 6]``.
     """
     dummy = np.zeros(NUM_ACTIONS, dtype=np.float64)
     for b in range(roots.shape[0]):
@@ -313,7 +315,7 @@ def search_batch(
                 roots[b], seat, depth, c, tie_mode, rng, st, sws, ch, nch, vis, vs, n_nodes, pth, opp_kind, om
             )
             if status == LEAF:
-                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, opp_kind, om)
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om)
             _backprop(pth, plen, vis, vs, v)
         out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
 
@@ -477,6 +479,7 @@ class UCTSearch:
     (uniform over the 6 actions, the paper's "we simulate all agents as random agents") or another agent of
     :data:`pomrl.agents.OPPONENTS` (``static``, ``simple``, ``safe_random``; an ablation: the search then knows
     its opponent). A stateful model (SimpleAgent) starts every simulation with a blank memory.
+    ``rollout_opponent``: a different model for the rollouts only (None: the same as ``opponent``).
     """
 
     def __init__(
@@ -488,12 +491,16 @@ class UCTSearch:
         seed: int = 0,
         rollout_policy=None,
         opponent: str = "random",
+        rollout_opponent: str | None = None,
     ):
         self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
-        if opponent not in OPPONENTS:
-            raise ValueError(f"opponent: unknown opponent model {opponent!r}; expected one of {sorted(OPPONENTS)}")
-        self.opponent = opponent
+        rollout_opponent = opponent if rollout_opponent is None else rollout_opponent
+        for name, model in (("opponent", opponent), ("rollout_opponent", rollout_opponent)):
+            if model not in OPPONENTS:
+                raise ValueError(f"{name}: unknown opponent model {model!r}; expected one of {sorted(OPPONENTS)}")
+        self.opponent, self.rollout_opponent = opponent, rollout_opponent
         self.opponent_kind = OPPONENTS[opponent]
+        self.rollout_opponent_kind = OPPONENTS[rollout_opponent]
         self.tie_mode = _tie_mode(tie_mode)
         if rollout_policy is not None and not callable(rollout_policy):
             raise ValueError(f"rollout_policy: expected a callable, got {type(rollout_policy).__name__}")
@@ -551,6 +558,7 @@ class UCTSearch:
                 ws.value_sum,
                 ws.path,
                 self.opponent_kind,
+                self.rollout_opponent_kind,
                 ws.opp_mem,
                 actions,
                 visits,
@@ -613,7 +621,7 @@ class UCTSearch:
                 ws.leaf_value,
                 ws.leaf_depth,
                 probs,
-                self.opponent_kind,
+                self.rollout_opponent_kind,
                 ws.opp_mem,
             )
         root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
@@ -629,8 +637,9 @@ def uct_search(
     seed: int = 0,
     rollout_policy=None,
     opponent: str = "random",
+    rollout_opponent: str | None = None,
 ) -> tuple[int, np.ndarray, np.ndarray]:
     """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
-    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy, opponent)
+    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy, opponent, rollout_opponent)
     a, v, q = s.search(np.asarray(state)[None], [seat])
     return int(a[0]), v[0], q[0]
