@@ -62,10 +62,8 @@ def normalise(cfg: dict[str, Any]) -> dict[str, Any]:
     return cfg
 
 
-def _remove_if_empty(run_dir: Path, keep: Any) -> None:
+def _remove_if_empty(run_dir: Path) -> None:
     """Undo Hydra's early ``mkdir`` of the run directory (and of an empty ``runs/`` above it)."""
-    if keep and Path(str(keep)).resolve() == run_dir.resolve():
-        return
     for d in (run_dir, run_dir.parent):
         try:
             if d.resolve() != Path.cwd().resolve() and d.is_dir() and not any(d.iterdir()):
@@ -82,13 +80,16 @@ def hydra_main(dcfg: DictConfig) -> None:
     from .a3c.config import check_resume, validate_train_config
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    cfg: dict[str, Any] = {}
+    made_by_hydra = not any(run_dir.iterdir())  # Hydra creates the run dir before calling us
     try:
         cfg = normalise(OmegaConf.to_container(dcfg, resolve=True))
         validate_train_config(cfg)
+        if cfg.get("resume") and made_by_hydra:
+            raise ValueError(f"resume={cfg['resume']}: no such run directory")
         ckpt = check_resume(cfg["resume"], cfg) if cfg.get("resume") else None
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors
-        _remove_if_empty(run_dir, cfg.get("resume"))
+        if made_by_hydra:
+            _remove_if_empty(run_dir)
         msg = " ".join(str(e).split())
         print(f"pomrl.train: error: {msg}", file=sys.stderr)
         sys.exit(2)

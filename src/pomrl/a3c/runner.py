@@ -217,10 +217,14 @@ def run_training(
         flush=True,
     )
 
+    ready = 0
+
     def handle(msg) -> None:
-        nonlocal error
+        nonlocal error, ready
         kind, rank, body = msg
-        if kind == "update":
+        if kind == "ready":
+            ready += 1
+        elif kind == "update":
             is_demo, frames, logs, records = body
             metrics.add_update(is_demo, frames, logs, records)
         elif kind == "error" and error is None:
@@ -237,8 +241,13 @@ def run_training(
     last = {"t": time.monotonic(), "frames": int(start["frames"])}
     last_row: dict[str, float] | None = None
 
-    def log_row() -> dict[str, float]:
+    def log_row(force: bool = False) -> dict[str, float] | None:
+        """Write a metrics row (skipped while no new frames came in, e.g. during start-up) and report."""
         now, frames = time.monotonic(), counters.frames.value
+        if frames == last["frames"] and not force:
+            if bar is None:
+                print(f"[{wall():.0f}s] waiting for the workers ({ready}/{workers} ready)", file=stream, flush=True)
+            return None
         fps = (frames - last["frames"]) / max(now - last["t"], 1e-9)
         last.update(t=now, frames=frames)
         row = metrics.row(frames, counters.episodes.value, counters.updates.value, wall(), round(fps, 1))
@@ -282,7 +291,7 @@ def run_training(
                 break
             now = time.monotonic()
             if now >= next_log:
-                last_row = log_row()
+                last_row = log_row() or last_row
                 next_log = now + float(cfg["log_every_s"])
             elif bar is not None:
                 bar.update(counters.frames.value - bar.n)
@@ -310,7 +319,7 @@ def run_training(
             bar.close()
 
     if last_row is None or counters.frames.value != last["frames"]:
-        last_row = log_row()
+        last_row = log_row(force=last_row is None)
     csv_out.close()
     save_checkpoint(run_dir / LAST, payload())
     if status != "failed":

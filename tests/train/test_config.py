@@ -1,0 +1,81 @@
+"""Config validation: bad configurations are refused before anything starts, with one line, writing nothing."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+from train_helpers import compose_cfg, train_cli
+
+from pomrl.a3c.config import config_differences, validate_train_config
+from pomrl.train import check_group_choices
+
+
+def test_default_config_is_valid_and_aliases_reach_the_groups():
+    cfg = compose_cfg("opp=simple", "k=3", "rollouts=150", "workers=4")
+    validate_train_config(cfg)
+    assert cfg["opp"]["name"] == "simple"
+    assert cfg["demo"]["rollouts"] == 150
+    assert cfg["k"] == 3
+    validate_train_config(compose_cfg("k=0", "algo=a3c"))
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["k=3", "workers=2"], "k must be <= workers"),
+        (["rollouts=0"], "rollouts must be >= 1"),
+        (["demo.depth=0"], "demo.depth must be >= 1"),
+        (["opp.name=nobody"], "unknown opponent 'nobody'"),
+        (["total_frames=-5"], "total_frames must be >= 0"),
+        (["total_frames=0", "time_limit_s=0"], "no budget"),
+        (["time_limit_s=-1"], "time_limit_s must be >= 0"),
+        (["algo=a3c", "k=1"], "algo=a3c has no demonstrators"),
+        (["demo=none", "k=1"], "need a demonstrator"),
+        (["algo.t_max=0"], "algo.t_max must be >= 1"),
+        (["algo.lr=0"], "algo.lr must be > 0"),
+        (["env.num_envs=0"], "env.num_envs must be >= 1"),
+        (["model.activation=gelu"], "unknown model.activation"),
+    ],
+)
+def test_bad_values_raise_one_line_value_errors(overrides, message):
+    with pytest.raises(ValueError, match=message) as e:
+        validate_train_config(compose_cfg(*overrides))
+    assert "\n" not in str(e.value)
+
+
+def test_unknown_group_choice_is_caught_before_hydra():
+    with pytest.raises(ValueError, match="unknown opponent 'nobody'"):
+        check_group_choices(["opp=nobody"])
+    with pytest.raises(ValueError, match="unknown algo 'ppo'"):
+        check_group_choices(["k=0", "algo=ppo"])
+    check_group_choices(["opp=static,simple", "k=3", "hydra.run.dir=x"])
+
+
+def test_resume_differences_ignore_budgets_only():
+    a = compose_cfg()
+    b = copy.deepcopy(a)
+    b["total_frames"] = a["total_frames"] * 2
+    b["time_limit_s"] = 60
+    assert config_differences(a, b) == []
+    b["algo"]["lr"] = 1e-3
+    b["k"] = 0
+    assert config_differences(a, b) == ["algo.lr", "k"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["k=3", "workers=2"], "k must be <= workers"),
+        (["rollouts=0"], "rollouts must be >= 1"),
+        (["opp=nobody"], "unknown opponent 'nobody'"),
+        (["resume=runs/nothing_here"], "no such run directory"),
+    ],
+)
+def test_cli_bad_config_exits_2_with_one_line_and_writes_nothing(tmp_path, args, message):
+    p = train_cli(args, tmp_path, timeout=60)
+    assert p.returncode == 2, p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith("pomrl.train: error:") and message in lines[0]
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,109 @@
+"""Multi-process runs: a tiny PI-A3C run writes its CSV and checkpoints, a resume continues it, a failing worker
+stops the run with its traceback, SIGINT stops it cleanly with a checkpoint."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+from train_helpers import TINY, compose_cfg, failing_env_factory, train_cli
+
+from pomrl.a3c.metrics import COLUMNS, read_metrics
+from pomrl.checkpoint import load_checkpoint
+
+
+def csv_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+@pytest.mark.slow
+def test_tiny_run_writes_metrics_and_checkpoints_then_resume_continues(tmp_path):
+    run = tmp_path / "run"
+    p = train_cli([*TINY, "total_frames=2000", f"hydra.run.dir={run}"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "pomrl.train: finished" in p.stderr
+    assert (run / "config.yaml").is_file()
+    rows = csv_rows(run / "metrics.csv")
+    assert rows[0] == COLUMNS and len(rows) >= 2
+    m = read_metrics(run / "metrics.csv")
+    assert m["frames"][-1] >= 2000
+    assert m["train/frames"][-1] > 0 and m["demo/frames"][-1] > 0  # both kinds of worker pushed updates
+    assert m["train/frames"][-1] + m["demo/frames"][-1] == m["frames"][-1]
+    assert m["train/episodes"][-1] > 0  # random play against Static ends games quickly (suicides)
+    assert (m["train/win_rate"] + m["train/loss_rate"] + m["train/tie_rate"])[-1] == pytest.approx(1.0)
+    ck = load_checkpoint(run / "last.pt")
+    final = load_checkpoint(run / "final.pt")
+    frames1 = ck["counters"]["frames"]
+    assert frames1 == final["counters"]["frames"] == int(m["frames"][-1])
+    steps = {float(s["step"]) for s in ck["optimizer"]["state"].values()}
+    assert len(steps) == 1 and 0 < steps.pop() <= ck["counters"]["updates"]  # Hogwild may lose a few increments
+    assert ck["config"]["k"] == 1 and ck["config"]["demo"]["rollouts"] == 4
+
+    # resume: counters continue, the CSV is appended (one header), the model starts from the checkpoint
+    p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    rows2 = csv_rows(run / "metrics.csv")
+    assert rows2[: len(rows)] == rows and sum(r == COLUMNS for r in rows2) == 1
+    m2 = read_metrics(run / "metrics.csv")
+    new = m2["frames"][len(rows) - 1 :]
+    assert new[0] > frames1 and new[-1] >= 4000
+    assert all(b >= a for a, b in zip(m2["frames"], m2["frames"][1:]))
+    assert m2["wall_s"][len(rows) - 1] > m["wall_s"][-1]
+    ck2 = load_checkpoint(run / "last.pt")
+    assert ck2["counters"]["frames"] >= 4000 and ck2["counters"]["segment"] == 1
+    assert ck2["counters"]["updates"] > ck["counters"]["updates"]
+    assert any(not torch.equal(ck["model"][k], ck2["model"][k]) for k in ck["model"])
+
+    # a resume whose config differs is refused (one line, exit 2), nothing appended
+    p = train_cli([*TINY, "total_frames=6000", "algo.lr=0.01", f"resume={run}"], tmp_path)
+    assert p.returncode == 2 and "config differs from the run's at algo.lr" in p.stderr
+    assert csv_rows(run / "metrics.csv") == rows2
+
+
+def test_failing_worker_stops_the_run_with_its_traceback(tmp_path):
+    from pomrl.a3c.runner import run_training
+
+    cfg = compose_cfg(*TINY, "k=0", "total_frames=100000")
+    t0 = time.monotonic()
+    res = run_training(cfg, tmp_path, env_factory=failing_env_factory, stream=open(os.devnull, "w"))
+    assert res.status == "failed"
+    assert "boom: the env factory failed on purpose" in res.error
+    assert "Traceback" in res.error and "failing_env_factory" in res.error
+    assert time.monotonic() - t0 < 60
+    assert (tmp_path / "last.pt").is_file() and not (tmp_path / "final.pt").exists()
+
+
+@pytest.mark.slow
+def test_sigint_stops_workers_and_writes_a_final_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pomrl.train", *TINY, "total_frames=0", "time_limit_s=600", f"hydra.run.dir={run}"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            if (run / "metrics.csv").exists() and len(csv_rows(run / "metrics.csv")) >= 3:
+                break
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted; checkpoint written" in err and "Traceback" not in err
+    ck = load_checkpoint(run / "final.pt")
+    assert ck["counters"]["frames"] > 0
+    assert load_checkpoint(run / "last.pt")["counters"]["frames"] == ck["counters"]["frames"]
