@@ -102,7 +102,7 @@ def test_registry(tmp_path):
     ev.register_agent("always_bomb", lambda cfg: AlwaysBomb())
     try:
         rep = ev.evaluate(_compose("agent=always_bomb", "opp=static", "games=4"), tmp_path)
-        assert rep["summary"]["L"] == 4  # it blows itself up every time
+        assert rep["summary"]["L"] == 4 and rep["summary"]["L_by_suicide"] == 4  # it blows itself up every time
     finally:
         del ev.AGENTS["always_bomb"]
     with pytest.raises(ValueError, match="unknown agent 'nope'"):
@@ -122,3 +122,62 @@ def test_mean_ci95():
     assert line == "eval: W/L/T = 1/2/3, mean reward -0.250 (95% CI -0.500..0.000)"
     with pytest.raises(ValueError, match="games"):
         ev.evaluate(_compose("games=0"), "/nonexistent")
+
+
+def test_died_by_own_hand():
+    from pomrl.sim.ascii import parse
+    from pomrl.sim.core import step
+
+    # agent 0 at (3,3) between its own bomb (left) and agent 1's bomb (right), both exploding this step
+    both = parse(
+        """
+        . . . . . . . .
+        . . . . . . . .
+        . . . # # . . .
+        . . b 0 b . . .
+        . . . # . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+        bomb 3,2 owner=0 life=1 blast=2
+        bomb 3,4 owner=1 life=1 blast=2
+        """
+    )
+    assert ev.died_by_own_hand(both, 0, 0, 0)  # its own bomb alone kills it
+    enemy_only = parse(
+        """
+        . . . . . . . .
+        . . . . . . . .
+        . . . # # . . .
+        . . . 0 b . . .
+        . . . # . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+        bomb 3,4 owner=1 life=1 blast=2
+        """
+    )
+    after = enemy_only.copy()
+    step(after, 0, 0)
+    assert after[ev_alive(0)] == 0  # it dies ...
+    assert not ev.died_by_own_hand(enemy_only, 0, 0, 0)  # ... by the enemy's bomb
+    flames = parse(
+        """
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . 0 f . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+        """
+    )
+    assert ev.died_by_own_hand(flames, 4, 0, 0)  # walking into flames
+    assert not ev.died_by_own_hand(flames, 1, 0, 0)
+
+
+def ev_alive(seat: int) -> int:
+    from pomrl.sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS
+
+    return OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE

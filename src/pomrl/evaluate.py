@@ -142,7 +142,8 @@ def play_match(
 ) -> dict[str, np.ndarray]:
     """Play the games (see the module docstring). Returns arrays of length ``games`` from the agent's side:
     ``outcome`` (1 win, -1 loss, 0 tie), ``timeout`` (tie at step 800, both alive), ``length``, ``reward``
-    (final reward under ``tie_mode``), ``seat``; plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
+    (final reward under ``tie_mode``), ``seat``, ``agent_suicide`` / ``opp_suicide`` (that player died by its own
+    hand, see :func:`died_by_own_hand`); plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
     from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP, start_mode_id, tie_mode_id
     from .sim.core import is_done, new_state, new_workspace, reward, step_ws
     from .sim.generate import reset
@@ -159,7 +160,10 @@ def play_match(
         "length": np.zeros(games, dtype=np.int64),
         "reward": np.zeros(games, dtype=np.float32),
         "seat": (np.arange(games) % 2).astype(np.int64),
+        "agent_suicide": np.zeros(games, dtype=np.bool_),
+        "opp_suicide": np.zeros(games, dtype=np.bool_),
     }
+    prev = new_state()
     agent_time, agent_moves = 0.0, 0
     for g in range(games):
         seat = g % 2
@@ -178,6 +182,7 @@ def play_match(
                         agent_moves += 1
                     else:
                         acts[p] = players[p].act(s)
+            prev[:] = s
             step_ws(s, acts[0], acts[1], ws)
         me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
         other = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
@@ -185,6 +190,9 @@ def play_match(
         out["timeout"][g] = me and other
         out["length"][g] = s[OFF_STEP]
         out["reward"][g] = reward(s, seat, tm)
+        for p, key in ((seat, "agent_suicide"), (1 - seat, "opp_suicide")):
+            if s[OFF_AGENTS + p * AGENT_FIELDS + A_ALIVE] == 0:
+                out[key][g] = died_by_own_hand(prev, acts[0], acts[1], p)
         if log is not None and log_every and (g + 1) % log_every == 0:
             o = out["outcome"][: g + 1]
             log(
@@ -194,6 +202,40 @@ def play_match(
     out["agent_time_s"] = np.float64(agent_time)
     out["agent_moves"] = np.int64(agent_moves)
     return out
+
+
+def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
+    """Would ``seat`` also die in the step ``prev -> (a0, a1)`` if the other player's bombs were not there?
+    True: it was killed by its own bombs or walked into standing flames (a suicide)."""
+    from .sim.constants import (
+        A_ALIVE,
+        AGENT_FIELDS,
+        B_COL,
+        B_OWNER,
+        B_ROW,
+        BOMB,
+        BOMB_FIELDS,
+        MAX_BOMBS,
+        OFF_AGENTS,
+        OFF_BOARD,
+        OFF_BOMBS,
+        OFF_NBOMBS,
+        PASSAGE,
+        N,
+    )
+    from .sim.core import step
+
+    cf = prev.copy()
+    bombs = prev[OFF_BOMBS : OFF_BOMBS + int(prev[OFF_NBOMBS]) * BOMB_FIELDS].reshape(-1, BOMB_FIELDS)
+    mine = bombs[bombs[:, B_OWNER] != 1 - seat]
+    for row, col in bombs[bombs[:, B_OWNER] == 1 - seat][:, [B_ROW, B_COL]]:
+        if cf[OFF_BOARD + row * N + col] == BOMB:
+            cf[OFF_BOARD + row * N + col] = PASSAGE
+    cf[OFF_BOMBS : OFF_BOMBS + MAX_BOMBS * BOMB_FIELDS] = 0
+    cf[OFF_BOMBS : OFF_BOMBS + mine.size] = mine.reshape(-1)
+    cf[OFF_NBOMBS] = mine.shape[0]
+    step(cf, int(a0), int(a1))
+    return bool(cf[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0)
 
 
 def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:
@@ -223,6 +265,8 @@ def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
         "T": int((o == 0).sum()),
         "tie_double_death": int(((o == 0) & ~t).sum()),
         "tie_timeout": int(((o == 0) & t).sum()),
+        "L_by_suicide": int(((o == -1) & res["agent_suicide"]).sum()),
+        "W_by_opp_suicide": int(((o == 1) & res["opp_suicide"]).sum()),
         "mean_reward": m,
         "ci95": [lo, hi],
         "mean_length": float(res["length"].mean()),
@@ -301,7 +345,10 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "rollout_opponent_model": agent.search.rollout_opponent if cfg.agent == "mcts" else None,
         "summary": summ,
         "wall_s": wall,
-        "per_game": {k: res[k].tolist() for k in ("outcome", "timeout", "length", "reward", "seat")},
+        "per_game": {
+            k: res[k].tolist()
+            for k in ("outcome", "timeout", "length", "reward", "seat", "agent_suicide", "opp_suicide")
+        },
         "config": OmegaConf.to_container(cfg, resolve=True),
         "command": " ".join(["python -m pomrl.evaluate"] + sys.argv[1:]),
     }
@@ -311,6 +358,8 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         json.dump(report, f, indent=1)
     s = summ
     print(
+        f"losses by suicide: {s['L_by_suicide']}/{s['L']}; wins by the opponent's suicide: "
+        f"{s['W_by_opp_suicide']}/{s['W']}; "
         f"ties: {s['tie_double_death']} double deaths, {s['tie_timeout']} timeouts; "
         f"seat 0 W/L/T {s['by_seat']['0']['W']}/{s['by_seat']['0']['L']}/{s['by_seat']['0']['T']}, "
         f"seat 1 W/L/T {s['by_seat']['1']['W']}/{s['by_seat']['1']['L']}/{s['by_seat']['1']['T']}; "
