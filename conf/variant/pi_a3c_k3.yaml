@@ -1,0 +1,6 @@
+# @package _global_
+# PI-A3C with 3 MCTS demonstrator worker(s) at 150 rollouts per move (paper Figure 3c)
+algo:
+  name: pi_a3c            # planner imitation on workers 0..k-1
+k: 3                     # demonstrator workers
+rollouts: 150             # MCTS rollouts per demonstrator move

@@ -1,0 +1,78 @@
+"""Every config group option and every experiment preset composes (Hydra compose API), and the paper aliases
+reach the groups."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.types import RunMode
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+VARIANTS = sorted(p.stem for p in (CONF / "variant").glob("*.yaml"))
+
+
+def _compose(overrides, name="config"):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose(name, overrides=overrides, return_hydra_config=True)
+
+
+def test_the_paper_figures_have_presets():
+    assert {"fig3a", "fig3b", "fig3c", "fig4"} <= set(EXPERIMENTS)
+
+
+@pytest.mark.parametrize("exp", EXPERIMENTS)
+def test_experiment_presets_compose_with_every_cell(exp):
+    cfg = _compose([f"+experiment={exp}"])
+    params = cfg.hydra.sweeper.params
+    assert cfg.hydra.mode == RunMode.MULTIRUN and params.seed == "0,1,2"
+    assert cfg.hydra.sweep.subdir.startswith("cell=") and cfg.hydra.sweep.subdir.endswith("/seed=0")
+    for v in params["+variant"].split(","):
+        assert v in VARIANTS
+        c = _compose([f"+experiment={exp}", f"+variant={v}", "seed=2"])
+        assert c.seed == 2 and c.time_limit_s > 0 and c.k <= c.workers
+        assert c.opp.name == {"fig3a": "static"}.get(exp, "simple")
+        assert c.algo.name == ("a3c" if v == "a3c" else "pi_a3c")
+        assert (c.k == 0) == (v == "a3c")
+
+
+def test_variants_set_what_their_names_say():
+    assert _compose(["+variant=pi_a3c_r150"]).rollouts == 150
+    assert _compose(["+variant=pi_a3c_k6"]).k == 6
+    assert _compose(["+variant=pi_a3c_nn"]).demo.rollout_policy == "network"
+
+
+@pytest.mark.parametrize("opp", sorted(p.stem for p in (CONF / "opp").glob("*.yaml")))
+def test_opponent_alias(opp):
+    assert _compose([f"opp={opp}"]).opp.name == opp
+
+
+def test_top_level_aliases_reach_the_groups():
+    cfg = _compose(["k=3", "rollouts=150", "seed=7", "workers=4"])
+    assert cfg.k == 3 and cfg.demo.rollouts == 150 and cfg.seed == 7
+
+
+@pytest.mark.parametrize("name", ["evaluate", "play"])
+def test_other_entry_points_compose(name):
+    cfg = _compose(["rollouts=150"], name=name)
+    assert cfg.demo.rollouts == 150
+
+
+def test_every_config_key_has_a_comment():
+    """Every pomrl key carries a one-line comment (Hydra's own `hydra:` block and list items are exempt)."""
+    missing = []
+    for p in CONF.rglob("*.yaml"):
+        in_hydra = False
+        for n, line in enumerate(p.read_text().splitlines(), 1):
+            s = line.strip()
+            if line.startswith("hydra:"):
+                in_hydra = True
+            elif line and not line[0].isspace() and not line.startswith("#"):
+                in_hydra = False
+            if in_hydra or not s or s.startswith("#") or s.startswith("- ") or s.endswith(":"):
+                continue
+            if "#" not in line:
+                missing.append(f"{p.relative_to(CONF)}:{n}: {s}")
+    assert not missing, "\n".join(missing)
