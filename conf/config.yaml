@@ -27,6 +27,10 @@ checkpoint_every_s: 120   # seconds between last.pt writes (and one at the end; 
 progress: auto            # tqdm bar on stderr: auto (only on a terminal) | true | false (status lines instead)
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
 
+env:
+  num_envs: 32            # games per worker (overrides conf/env's 16): 32 x t_max 10 = 320-frame updates, the
+                          # fastest shape measured on 2 cores (docs/training.md); paper: 1 game per worker
+
 hydra:
   run:
     # a resumed run continues in its own directory

@@ -6,3 +6,5 @@ kernel_size: 3            # conv kernel (odd; padding keeps 8x8); paper: 3
 hidden: 128               # dense layer units; paper: 128
 activation: relu          # relu | elu | tanh; paper: -
 masked_actions: false     # true: MaskedCategorical on the env's action_mask; paper: false (plain softmax)
+compute_dtype: auto       # trunk arithmetic: auto (bfloat16 where the CPU has native bf16, e.g. AMX) | float32
+                          # | bfloat16; weights, gradients, heads and losses stay float32; paper: float32

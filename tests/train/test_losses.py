@@ -165,7 +165,7 @@ def random_window(B=3, T=6, seed=0):
 def test_trunk_once_update_matches_plain_a2c_loss(with_truncation):
     """Our update (trunk once, values reused) gives the gradients of A2CLoss + TD1 on the full actor/critic."""
     torch.manual_seed(0)
-    model = make_actor_critic()
+    model = make_actor_critic({"compute_dtype": "float32"})  # bf16 kernels round differently per batch size
     batch = random_window()
     if not with_truncation:
         batch["next", "done"] = batch["next", "terminated"].clone()
@@ -217,3 +217,48 @@ def test_demo_update_adds_imitation_and_flag_drops_a3c_terms():
         loss.backward()
         opt.step()
     assert lg["imitation"] < logs["imitation"] * 0.5
+
+
+def test_bfloat16_trunk_is_close_to_float32_and_keeps_float32_outputs():
+    torch.manual_seed(0)
+    f32 = make_actor_critic({"compute_dtype": "float32"})
+    bf16 = make_actor_critic({"compute_dtype": "bfloat16"})
+    bf16.load_state_dict(f32.state_dict())  # same parameters, same state-dict keys
+    td = random_window().select("observation")
+    a, b = f32(td.copy()), bf16(td.copy())
+    assert b["hidden"].dtype == b["logits"].dtype == b["state_value"].dtype == torch.float32
+    torch.testing.assert_close(b["logits"], a["logits"], atol=0.05, rtol=0.05)
+    torch.testing.assert_close(b["state_value"], a["state_value"], atol=0.05, rtol=0.05)
+    loss, _ = a3c_loss(make_a3c_losses(bf16), random_window(), is_demo=True)
+    loss.backward()
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in bf16.parameters())
+
+
+def test_a3c_update_path_learns_a_bandit():
+    """The worker's acting + update path (ActingPolicy, collect_window, a3c_loss, Adam) finds the rewarded arm."""
+    from tensordict.nn import InteractionType, set_interaction_type
+    from train_helpers import make_bandit_env
+
+    from pomrl.a3c.worker import collect_window, step_keys
+    from pomrl.models import ActingPolicy
+
+    torch.manual_seed(0)
+    env = make_bandit_env(16, good_action=2)
+    model = make_actor_critic({"compute_dtype": "float32"})
+    losses = make_a3c_losses(model)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    policy = ActingPolicy(model)
+    root, nxt = step_keys(False, False)
+    keys = root + [("next", k) for k in nxt]
+    td = env.reset()
+    for _ in range(60):
+        with torch.no_grad():
+            batch, td = collect_window(env, policy, td, 5, keys)
+        loss, _ = a3c_loss(losses, batch, is_demo=False)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad(), set_interaction_type(InteractionType.DETERMINISTIC):
+        greedy = policy(env.reset())["action"]
+    assert (greedy == 2).all()
+    assert batch["next", "reward"].mean() > 0.5  # the sampled actions are mostly the good arm by now

@@ -23,7 +23,7 @@ TRAIN_LOSSES = ("objective", "critic", "entropy_bonus", "entropy")
 DEMO_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "imitation", "imitation_agreement")
 
 COLUMNS = (
-    ["frames", "episodes", "updates", "wall_s", "fps", "train/frames", "demo/frames"]
+    ["frames", "episodes", "updates", "wall_s", "fps", "cpu_s", "train/frames", "demo/frames"]
     + [f"train/{s}" for s in EPISODE_STATS]
     + [f"demo/{s}" for s in EPISODE_STATS]
     + [f"loss/{k}" for k in TRAIN_LOSSES]
@@ -93,9 +93,16 @@ class Metrics:
         self.demo_losses = LossMeans()
         self.train_frames = 0
         self.demo_frames = 0
+        self.cpu_s: dict[int, float] = {}
+        self.cpu_s_before = 0.0
 
-    def add_update(self, is_demo: bool, frames: int, logs: Mapping[str, float], episodes: np.ndarray) -> None:
-        """Record one worker update."""
+    def add_update(
+        self, is_demo: bool, frames: int, logs: Mapping[str, float], episodes: np.ndarray, rank: int = 0
+    ) -> None:
+        """Record one worker update (``logs["cpu_s"]``, if there, is the worker's CPU time so far)."""
+        logs = dict(logs)
+        if "cpu_s" in logs:
+            self.cpu_s[rank] = float(logs.pop("cpu_s"))
         if is_demo:
             self.demo_frames += frames
             self.demo_losses.add(logs)
@@ -109,6 +116,7 @@ class Metrics:
         """One CSV row (missing values are NaN) and reset the loss means."""
         row: dict[str, float] = dict.fromkeys(COLUMNS, math.nan)
         row.update(frames=frames, episodes=episodes, updates=updates, wall_s=round(wall_s, 3), fps=fps)
+        row["cpu_s"] = round(self.cpu_s_before + sum(self.cpu_s.values()), 3)
         row["train/frames"] = self.train_frames
         row["demo/frames"] = self.demo_frames
         for k, v in self.train.stats().items():
@@ -130,6 +138,7 @@ class Metrics:
             "demo_episodes": self.demo.total,
             "train_frames": self.train_frames,
             "demo_frames": self.demo_frames,
+            "cpu_s": self.cpu_s_before + sum(self.cpu_s.values()),
         }
 
     def load_state(self, state: Mapping) -> None:
@@ -137,6 +146,7 @@ class Metrics:
         self.demo.total = int(state.get("demo_episodes", 0))
         self.train_frames = int(state.get("train_frames", 0))
         self.demo_frames = int(state.get("demo_frames", 0))
+        self.cpu_s_before = float(state.get("cpu_s", 0.0))
 
 
 class CSVWriter:

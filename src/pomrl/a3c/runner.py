@@ -226,7 +226,7 @@ def run_training(
             ready += 1
         elif kind == "update":
             is_demo, frames, logs, records = body
-            metrics.add_update(is_demo, frames, logs, records)
+            metrics.add_update(is_demo, frames, logs, records, rank)
         elif kind == "error" and error is None:
             error = f"worker {rank} failed:\n{body}"
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -177,6 +178,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 optimizer.step()
             records = episodes.records(batch)
             frames = counters.add(batch.numel(), len(records))
+            logs["cpu_s"] = time.process_time()
             queue.put(("update", spec.rank, (spec.is_demo, batch.numel(), logs, records)))
             if total_frames > 0 and frames >= total_frames:
                 break

@@ -36,7 +36,17 @@ MODEL_DEFAULTS = {
     "hidden": 128,
     "activation": "relu",
     "masked_actions": False,
+    "compute_dtype": "auto",
 }
+COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
+
+
+def resolve_compute_dtype(name: str) -> torch.dtype:
+    """``float32`` | ``bfloat16`` | ``auto`` (bfloat16 where oneDNN has native bf16 kernels, e.g. AVX512-BF16 /
+    AMX, else float32)."""
+    if name == "auto":
+        return torch.bfloat16 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else torch.float32
+    return {"float32": torch.float32, "bfloat16": torch.bfloat16}[name]
 
 
 def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -56,6 +66,8 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     if opts["activation"] not in ACTIVATIONS:
         raise ValueError(f"unknown model.activation {opts['activation']!r}; expected one of {sorted(ACTIVATIONS)}")
     opts["masked_actions"] = bool(opts["masked_actions"])
+    if opts["compute_dtype"] not in COMPUTE_DTYPES:
+        raise ValueError(f"model.compute_dtype must be one of {list(COMPUTE_DTYPES)}, got {opts['compute_dtype']!r}")
     return opts
 
 
@@ -66,6 +78,24 @@ class ChannelsLast(nn.Module):
         return x.movedim(-3, -1).contiguous().movedim(-1, -3)
 
 
+class Trunk(nn.Module):
+    """The shared trunk, run under CPU autocast when ``dtype`` is bfloat16 (parameters and gradients stay
+    float32; the output ``hidden`` is cast back to float32, so the heads, the distributions and the losses run in
+    float32)."""
+
+    def __init__(self, layers: nn.Sequential, dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.layers = layers
+        self.dtype = dtype
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.dtype == torch.float32:
+            return self.layers(x)
+        with torch.autocast("cpu", dtype=self.dtype):
+            y = self.layers(x)
+        return y.float()
+
+
 def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperator:
     """Build the paper's network as an ``ActorValueOperator`` (shared trunk, policy head, value head).
 
@@ -73,6 +103,8 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     activation, masked_actions); None gives the paper's network. The policy samples by default
     (``InteractionType.RANDOM``); under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` it acts greedily.
     With ``masked_actions`` the policy is a ``MaskedCategorical`` reading the env's ``action_mask``.
+    ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
+    parameters are float32 either way, so checkpoints move freely between the two.
 
     Use ``.get_policy_operator()`` / ``.get_value_operator()`` for the full actor / critic and
     ``.get_policy_head()`` / ``.get_value_head()`` for the heads that read ``hidden``.
@@ -87,7 +119,8 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
         paddings=opts["kernel_size"] // 2,
         activation_class=act,
     )
-    trunk = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
+    layers = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
+    trunk = Trunk(layers, resolve_compute_dtype(opts["compute_dtype"]))
     common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
     logits = TensorDictModule(nn.Linear(opts["hidden"], NUM_ACTIONS), in_keys=["hidden"], out_keys=["logits"])
     if opts["masked_actions"]:
