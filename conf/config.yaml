@@ -8,6 +8,7 @@ defaults:
   - model: paper            # conf/model: the network
   - logger: csv             # conf/logger: csv | tensorboard
   - _self_
+  - variant: null           # conf/variant: a named method of the paper's figures (a3c, pi_a3c_r75, ...); after _self_, so it sets k/rollouts
   - override hydra/job_logging: none   # no <run_dir>/train.log: the run writes its own files
   - override hydra/hydra_logging: none
 
@@ -17,7 +18,8 @@ rollouts: 75              # MCTS rollouts per demonstrator move (demo.rollouts);
 seed: 0                   # run seed: worker seeds come from numpy SeedSequence(seed).spawn(workers)
 
 # run shape and budgets. The defaults fit this 2-core machine: 2 workers x 16 games, ~5-10 min per run.
-workers: 2                # worker processes (one core each); paper: 24 workers, 1 game each (env.num_envs=1)
+workers: ${pomrl_default_workers:${k}}  # worker processes; default max(2, k + 1) (2 cores here, and at least one
+                          # model-free worker: `make train k=3` runs 4); paper: 24 workers, 1 game each
 total_frames: 2000000     # stop after this many env frames, all workers and games (0 = no frame limit)
 time_limit_s: 0           # stop after this wall time in seconds, resumed time included (0 = no limit)
 resume: null              # a run directory: continue it (last.pt; counters go on, metrics.csv is appended)

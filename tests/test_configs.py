@@ -9,6 +9,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra.types import RunMode
 
+import pomrl.train  # noqa: F401  (registers the resolvers the train config uses)
+
 CONF = Path(__file__).resolve().parents[1] / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 VARIANTS = sorted(p.stem for p in (CONF / "variant").glob("*.yaml"))
@@ -29,9 +31,9 @@ def test_experiment_presets_compose_with_every_cell(exp):
     params = cfg.hydra.sweeper.params
     assert cfg.hydra.mode == RunMode.MULTIRUN and params.seed == "0,1,2"
     assert cfg.hydra.sweep.subdir.startswith("cell=") and cfg.hydra.sweep.subdir.endswith("/seed=0")
-    for v in params["+variant"].split(","):
+    for v in params["variant"].split(","):
         assert v in VARIANTS
-        c = _compose([f"+experiment={exp}", f"+variant={v}", "seed=2"])
+        c = _compose([f"+experiment={exp}", f"variant={v}", "seed=2"])
         assert c.seed == 2 and c.time_limit_s > 0 and c.k <= c.workers
         assert c.opp.name == {"fig3a": "static"}.get(exp, "simple")
         assert c.algo.name == ("a3c" if v == "a3c" else "pi_a3c")
@@ -39,9 +41,9 @@ def test_experiment_presets_compose_with_every_cell(exp):
 
 
 def test_variants_set_what_their_names_say():
-    assert _compose(["+variant=pi_a3c_r150"]).rollouts == 150
-    assert _compose(["+variant=pi_a3c_k6"]).k == 6
-    assert _compose(["+variant=pi_a3c_nn"]).demo.rollout_policy == "network"
+    assert _compose(["variant=pi_a3c_r150"]).rollouts == 150
+    assert _compose(["variant=pi_a3c_k6"]).k == 6
+    assert _compose(["variant=pi_a3c_nn"]).demo.rollout_policy == "network"
 
 
 @pytest.mark.parametrize("opp", sorted(p.stem for p in (CONF / "opp").glob("*.yaml")))
