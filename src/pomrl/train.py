@@ -29,7 +29,13 @@ def _run_dir(resume: Any, default: str) -> str:
     return str(resume) if resume not in (None, "", "null", "None") else default
 
 
+def _default_workers(k: Any) -> int:
+    """The default worker count: 2 (this machine's cores), and always one more than the demonstrators."""
+    return max(2, int(k) + 1)
+
+
 OmegaConf.register_new_resolver("pomrl_run_dir", _run_dir, replace=True)
+OmegaConf.register_new_resolver("pomrl_default_workers", _default_workers, replace=True)
 
 
 class ConfigError(ValueError):

@@ -12,8 +12,10 @@ from pomrl.train import check_group_choices
 
 
 def test_default_config_is_valid_and_aliases_reach_the_groups():
-    cfg = compose_cfg("opp=simple", "k=3", "rollouts=150", "workers=4")
+    cfg = compose_cfg("opp=simple", "k=3", "rollouts=150")
     validate_train_config(cfg)
+    assert cfg["workers"] == 4  # default max(2, k + 1): `make train k=3` works on 2 cores
+    assert compose_cfg()["workers"] == 2
     assert cfg["opp"]["name"] == "simple"
     assert cfg["demo"]["rollouts"] == 150
     assert cfg["k"] == 3
@@ -79,3 +81,14 @@ def test_cli_bad_config_exits_2_with_one_line_and_writes_nothing(tmp_path, args,
     assert len(lines) == 1, p.stderr
     assert lines[0].startswith("pomrl.train: error:") and message in lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_tensorboard_logger_needs_its_package():
+    cfg = compose_cfg("logger=tensorboard")
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        with pytest.raises(ValueError, match="needs the tensorboard package"):
+            validate_train_config(cfg)
+    else:
+        validate_train_config(cfg)

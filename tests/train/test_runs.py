@@ -80,6 +80,17 @@ def test_failing_worker_stops_the_run_with_its_traceback(tmp_path):
     assert (tmp_path / "last.pt").is_file() and not (tmp_path / "final.pt").exists()
 
 
+def test_one_worker_with_the_torchrl_collector_runs_to_its_frame_budget(tmp_path):
+    from pomrl.a3c.runner import run_training
+
+    cfg = compose_cfg(*TINY, "workers=1", "k=0", "algo.rollout=collector", "total_frames=400")
+    res = run_training(cfg, tmp_path, stream=open(os.devnull, "w"))
+    assert res.status == "finished", res.error
+    assert res.frames >= 400 and res.updates == res.frames // 20
+    m = read_metrics(tmp_path / "metrics.csv")
+    assert m["train/frames"][-1] == res.frames and m["demo/frames"][-1] == 0
+
+
 @pytest.mark.slow
 def test_sigint_stops_workers_and_writes_a_final_checkpoint(tmp_path):
     run = tmp_path / "run"

@@ -116,6 +116,7 @@ def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch:
         frames_per_batch=frames_per_batch,
         total_frames=-1,
         exploration_type=ExplorationType.RANDOM,
+        auto_register_policy_transforms=False,
     )
 
 

@@ -160,7 +160,5 @@ def a3c_loss(losses: A3CLosses, batch: TensorDictBase, *, is_demo: bool) -> tupl
     if is_demo:
         out = losses.imitation(batch)
         total = total + out["loss_imitation"]
-        logs.update(
-            imitation=out["loss_imitation"].item(), imitation_agreement=out["imitation_agreement"].item()
-        )
+        logs.update(imitation=out["loss_imitation"].item(), imitation_agreement=out["imitation_agreement"].item())
     return total, logs
