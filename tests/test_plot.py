@@ -36,6 +36,15 @@ def test_seeds_are_grouped_and_averaged(tmp_path):
     assert all(float(r["mean"]) == -1.0 and r["seeds"] == "1" for r in b)
 
 
+def test_final_table(tmp_path, capsys):
+    write_run(tmp_path / "cell=a" / "seed=0", [0.0, 0.2, 0.4, 0.6])
+    write_run(tmp_path / "cell=a" / "seed=1", [0.0, 0.4, 0.8, 1.0])
+    main([f"run={tmp_path}"])
+    out = capsys.readouterr().out
+    assert "| a | 2 | +0.800 +- 0.200 | +0.60 +1.00 | 300 | 6 |" in out
+    assert (tmp_path / "plots" / "final.csv").exists()
+
+
 def test_bad_arguments_give_one_line_errors(tmp_path, capsys):
     with pytest.raises(SystemExit, match="is not a directory"):
         main([f"run={tmp_path / 'missing'}"])

@@ -3,7 +3,8 @@
 Finds every ``metrics.csv`` under ``run``; runs whose paths differ only in their ``seed=...`` folder are seeds of
 one variant. For each variant the curve is the mean over seeds (bold line) with the standard deviation as a shaded
 band, against frames and against wall time, each seed interpolated onto a common grid up to the shortest seed's
-end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the plot was drawn from) into ``out``.
+end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the plot was drawn from) into ``out``, and
+prints (and writes as ``final.csv``) a table of each variant's last logged value: mean and std over seeds.
 """
 
 from __future__ import annotations
@@ -72,6 +73,34 @@ def aggregate(files: list[Path], metric: str, x: str, points: int, smooth: int):
     grid = np.linspace(start, end, points)
     ys = np.stack([np.interp(grid, cx, cy) for cx, cy in curves])
     return grid, ys.mean(0), ys.std(0), len(curves)
+
+
+def final_table(root: Path, metric: str = "train/reward_mean") -> list[dict]:
+    """Per variant: the last logged ``metric`` of each seed, with mean and std over seeds, and the run budget."""
+    rows = []
+    for label, files in find_runs(root).items():
+        finals, frames, walls = [], [], []
+        for f in files:
+            d = read_csv(f)
+            if metric not in d or not np.isfinite(d[metric]).any():
+                continue
+            ok = np.isfinite(d[metric])
+            finals.append(float(d[metric][ok][-1]))
+            frames.append(float(d["frames"][ok][-1]) if "frames" in d else np.nan)
+            walls.append(float(d["wall_s"][ok][-1]) if "wall_s" in d else np.nan)
+        if finals:
+            rows.append(
+                {
+                    "variant": label,
+                    "seeds": len(finals),
+                    "mean": float(np.mean(finals)),
+                    "std": float(np.std(finals)),
+                    "per_seed": " ".join(f"{v:+.2f}" for v in finals),
+                    "frames": float(np.mean(frames)),
+                    "wall_s": float(np.mean(walls)),
+                }
+            )
+    return rows
 
 
 def plot(
@@ -166,7 +195,19 @@ def main(argv: list[str] | None = None) -> None:
         png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"])
     except ValueError as e:
         sys.exit(f"plot: {e}")
-    print(f"plot: {png} (data: {csv_path})")
+    table = final_table(root, o["metric"])
+    with open(out / "final.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(table[0]))
+        w.writeheader()
+        w.writerows(table)
+    print(f"| variant | seeds | final {o['metric']} (mean +- std) | per seed | frames/run | wall s/run |")
+    print("|---|---|---|---|---|---|")
+    for r in table:
+        print(
+            f"| {r['variant']} | {r['seeds']} | {r['mean']:+.3f} +- {r['std']:.3f} | {r['per_seed']} "
+            f"| {r['frames']:,.0f} | {r['wall_s']:.0f} |"
+        )
+    print(f"plot: {png} (data: {csv_path}, final values: {out / 'final.csv'})")
 
 
 if __name__ == "__main__":
