@@ -246,7 +246,9 @@ def run_training(
         now, frames = time.monotonic(), counters.frames.value
         if frames == last["frames"] and not force:
             if bar is None:
-                print(f"[{wall():.0f}s] waiting for the workers ({ready}/{workers} ready)", file=stream, flush=True)
+                alive = sum(p.is_alive() for p in procs)
+                what = f"{ready}/{workers} ready" if ready < workers else f"{alive} still running"
+                print(f"[{wall():.0f}s] no new frames ({what})", file=stream, flush=True)
             return None
         fps = (frames - last["frames"]) / max(now - last["t"], 1e-9)
         last.update(t=now, frames=frames)
@@ -289,6 +291,8 @@ def run_training(
                 break
             if all(c == 0 for c in codes):
                 break
+            if total_frames > 0 and counters.frames.value >= total_frames:
+                counters.stop.set()  # the budget is spent: workers stop at their next check
             now = time.monotonic()
             if now >= next_log:
                 last_row = log_row() or last_row
