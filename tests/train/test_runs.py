@@ -23,12 +23,20 @@ def csv_rows(path):
         return list(csv.reader(f))
 
 
-@pytest.mark.slow
-def test_tiny_run_writes_metrics_and_checkpoints_then_resume_continues(tmp_path):
-    run = tmp_path / "run"
-    p = train_cli([*TINY, "total_frames=2000", f"hydra.run.dir={run}"], tmp_path)
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """One tiny PI-A3C run (2 workers, rank 0 a demonstrator) to 2,000 frames; returns its directory."""
+    root = tmp_path_factory.mktemp("tiny")
+    run = root / "run"
+    p = train_cli([*TINY, "total_frames=2000", f"hydra.run.dir={run}"], root)
     assert p.returncode == 0, p.stderr
     assert "pomrl.train: finished" in p.stderr
+    return run
+
+
+@pytest.mark.slow
+def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
+    run = tiny_run
     assert (run / "config.yaml").is_file()
     rows = csv_rows(run / "metrics.csv")
     assert rows[0] == COLUMNS and len(rows) >= 2
@@ -40,14 +48,21 @@ def test_tiny_run_writes_metrics_and_checkpoints_then_resume_continues(tmp_path)
     assert (m["train/win_rate"] + m["train/loss_rate"] + m["train/tie_rate"])[-1] == pytest.approx(1.0)
     ck = load_checkpoint(run / "last.pt")
     final = load_checkpoint(run / "final.pt")
-    frames1 = ck["counters"]["frames"]
-    assert frames1 == final["counters"]["frames"] == int(m["frames"][-1])
+    assert ck["counters"]["frames"] == final["counters"]["frames"] == int(m["frames"][-1])
     steps = {float(s["step"]) for s in ck["optimizer"]["state"].values()}
     assert len(steps) == 1 and 0 < steps.pop() <= ck["counters"]["updates"]  # Hogwild may lose a few increments
     assert ck["config"]["k"] == 1 and ck["config"]["demo"]["rollouts"] == 4
 
+
+@pytest.mark.slow
+def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_run):
+    run = tiny_run
+    rows = csv_rows(run / "metrics.csv")
+    m = read_metrics(run / "metrics.csv")
+    ck = load_checkpoint(run / "last.pt")
+    frames1 = ck["counters"]["frames"]
     # resume: counters continue, the CSV is appended (one header), the model starts from the checkpoint
-    p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], tmp_path)
+    p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], run.parent)
     assert p.returncode == 0, p.stderr
     rows2 = csv_rows(run / "metrics.csv")
     assert rows2[: len(rows)] == rows and sum(r == COLUMNS for r in rows2) == 1
@@ -62,7 +77,7 @@ def test_tiny_run_writes_metrics_and_checkpoints_then_resume_continues(tmp_path)
     assert any(not torch.equal(ck["model"][k], ck2["model"][k]) for k in ck["model"])
 
     # a resume whose config differs is refused (one line, exit 2), nothing appended
-    p = train_cli([*TINY, "total_frames=6000", "algo.lr=0.01", f"resume={run}"], tmp_path)
+    p = train_cli([*TINY, "total_frames=6000", "algo.lr=0.01", f"resume={run}"], run.parent)
     assert p.returncode == 2 and "config differs from the run's at algo.lr" in p.stderr
     assert csv_rows(run / "metrics.csv") == rows2
 
