@@ -17,7 +17,7 @@ k: 1                      # demonstrator workers (ranks 0..k-1); 0 = plain A3C; 
 rollouts: 75              # MCTS rollouts per demonstrator move (demo.rollouts); paper: 75, 150
 seed: 0                   # run seed: worker seeds come from numpy SeedSequence(seed).spawn(workers)
 
-# run shape and budgets. The defaults fit this 2-core machine: 2 workers x 16 games, ~5-10 min per run.
+# run shape and budgets. The defaults fit this 2-core machine: 2 workers x 32 games, ~7-10 min per run.
 workers: ${pomrl_default_workers:${k}}  # worker processes; default max(2, k + 1) (2 cores here, and at least one
                           # model-free worker: `make train k=3` runs 4); paper: 24 workers, 1 game each
 total_frames: 2000000     # stop after this many env frames, all workers and games (0 = no frame limit)

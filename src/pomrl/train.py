@@ -20,7 +20,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
-GROUPS = ("env", "opp", "demo", "algo", "model", "logger")
+GROUPS = ("env", "opp", "demo", "algo", "model", "logger", "variant")
 INT_KEYS = ("total_frames", "workers", "k", "rollouts", "seed", "stats_window")
 
 
@@ -54,7 +54,7 @@ def check_group_choices(argv: list[str]) -> None:
             continue
         options = sorted(p.stem for p in (CONF_DIR / key).glob("*.yaml"))
         for item in value.split(","):
-            if item not in options:
+            if item not in options and item != "null":
                 what = "opponent" if key == "opp" else key
                 raise ConfigError(f"unknown {what} {item!r} ({key}=); expected one of {options}")
 
