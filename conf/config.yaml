@@ -9,7 +9,7 @@ defaults:
   - logger: csv             # conf/logger: csv | tensorboard
   - _self_
   - variant: null           # conf/variant: a named method of the paper's figures (a3c, pi_a3c_r75, ...); after _self_, so it sets k/rollouts
-  - override hydra/job_logging: none   # no <run_dir>/train.log: the run writes its own files
+  - override hydra/job_logging: none   # Hydra writes no log: the run writes its own train.log
   - override hydra/hydra_logging: none
 
 # paper aliases (the Makefile's opp= k= rollouts= seed=)

@@ -105,18 +105,40 @@ def hydra_main(dcfg: DictConfig) -> None:
         (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(OmegaConf.create(cfg)))
     from .a3c.runner import run_training
 
-    result = run_training(cfg, run_dir, resume_ckpt=ckpt)
-    reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
-    print(
-        f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "
-        f"{result.updates:,} updates in {result.wall_s:.0f} s; train reward {reward:.3f} "
-        f"(last {cfg['stats_window']} episodes); run dir {run_dir}",
-        file=sys.stderr,
-    )
+    with open(run_dir / "train.log", "a") as log:  # the run's own log: every status line, also on stderr
+        stream = _Tee(sys.stderr, log)
+        result = run_training(cfg, run_dir, resume_ckpt=ckpt, stream=stream)
+        reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
+        print(
+            f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "
+            f"{result.updates:,} updates in {result.wall_s:.0f} s; train reward {reward:.3f} "
+            f"(last {cfg['stats_window']} episodes); run dir {run_dir}",
+            file=stream,
+        )
     if result.status == "failed":
         sys.exit(1)
     if result.status == "interrupted":
         sys.exit(130)
+
+
+class _Tee:
+    """A text stream writing to the console (stderr) and the run's train.log."""
+
+    def __init__(self, console, log) -> None:
+        self.console, self.log = console, log
+        self.streams = (console, log)
+
+    def write(self, text: str) -> int:
+        for s in self.streams:
+            s.write(text)
+        return len(text)
+
+    def flush(self) -> None:
+        for s in self.streams:
+            s.flush()
+
+    def isatty(self) -> bool:
+        return self.console.isatty()
 
 
 def main() -> None:

@@ -38,6 +38,8 @@ def tiny_run(tmp_path_factory):
 def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
     run = tiny_run
     assert (run / "config.yaml").is_file()
+    log = (run / "train.log").read_text()  # the run's own log holds the status lines and the final line
+    assert "frames" in log and "pomrl.train: finished" in log
     rows = csv_rows(run / "metrics.csv")
     assert rows[0] == COLUMNS and len(rows) >= 2
     m = read_metrics(run / "metrics.csv")

@@ -202,7 +202,7 @@ def run_training(
             initial=int(start["frames"]),
             unit="frame",
             unit_scale=True,
-            file=stream,
+            file=getattr(stream, "console", stream),  # the bar on the terminal only, not in train.log
             dynamic_ncols=True,
         )
 
@@ -263,6 +263,8 @@ def run_training(
             bar.set_postfix_str(
                 f"fps {fps:,.0f} reward {_fmt(row['train/reward_mean'])} win {_fmt(row['train/win_rate'])}"
             )
+            if getattr(stream, "log", None) is not None:
+                print(status_line(row), file=stream.log, flush=True)
         else:
             print(status_line(row), file=stream, flush=True)
         return row
