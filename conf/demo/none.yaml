@@ -4,3 +4,4 @@ rollouts: ${rollouts}   # unused without a demonstrator; kept so overrides of `r
 depth: 25               # unused without a demonstrator
 c: 1.4142135623730951   # unused without a demonstrator
 rollout_policy: random  # unused without a demonstrator
+opponent_model: random  # unused without a demonstrator

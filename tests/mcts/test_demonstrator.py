@@ -143,3 +143,14 @@ def test_with_the_env():
     roll = env.rollout(5, demo, break_when_any_done=False)
     assert roll["expert_action"].shape == (2, 5) and roll["mcts_visits"].shape == (2, 5, 6)
     assert torch.all(roll["mcts_visits"].sum(-1) == 20)
+
+
+def test_opponent_model_reaches_the_search():
+    import pytest as _pytest
+
+    from pomrl.mcts import UCTDemonstrator
+
+    d = UCTDemonstrator(rollouts=10, opponent="static", seed=0)
+    assert d.search.opponent == "static" and d.search.rollout_opponent == "static"
+    with _pytest.raises(ValueError, match="opponent"):
+        UCTDemonstrator(rollouts=10, opponent="nobody")

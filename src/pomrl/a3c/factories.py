@@ -36,4 +36,5 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         tie_mode=cfg["env"].get("tie_mode", "paper"),
         seed=seed,
         rollout_policy=rollout_policy,
+        opponent=demo.get("opponent_model", "random"),
     )

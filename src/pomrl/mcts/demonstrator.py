@@ -48,9 +48,20 @@ class UCTDemonstrator(TensorDictModuleBase):
         seed: int = 0,
         rollout_policy: Callable | None = None,
         actor: TensorDictModuleBase | None = None,
+        opponent: str = "random",
+        rollout_opponent: str | None = None,
     ):
         super().__init__()
-        self.search = UCTSearch(rollouts, depth, c, tie_mode, seed, _numpy_policy(rollout_policy))
+        self.search = UCTSearch(
+            rollouts,
+            depth,
+            c,
+            tie_mode,
+            seed,
+            _numpy_policy(rollout_policy),
+            opponent=opponent,
+            rollout_opponent=rollout_opponent,
+        )
         self.actor = actor
         self.in_keys = ["state", "seat"] + [k for k in (actor.in_keys if actor is not None else []) if k != "state"]
         extra = [k for k in (actor.out_keys if actor is not None else []) if k not in OUT_KEYS]
