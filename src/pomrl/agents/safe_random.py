@@ -53,6 +53,7 @@ from pomrl.sim.constants import (
     WOOD,
     N,
 )
+from pomrl.sim.core import COL_DELTA, ROW_DELTA
 
 from .draws import choice
 from .memory import SCR_AUX, SCR_BBS, SCR_SEEN, SCR_SMALL
@@ -65,8 +66,8 @@ _COL0 = np.uint64(0x0101010101010101)
 _COL7 = np.uint64(0x8080808080808080)
 _S1 = np.uint64(1)
 _S8 = np.uint64(8)
-_DR = np.array([0, -1, 1, 0, 0, 0], dtype=np.int64)
-_DC = np.array([0, 0, 0, -1, 1, 0], dtype=np.int64)
+_DR = ROW_DELTA
+_DC = COL_DELTA
 
 
 @njit(cache=True, inline="always")

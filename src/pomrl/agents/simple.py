@@ -50,6 +50,7 @@ from pomrl.sim.constants import (
     WOOD,
     N,
 )
+from pomrl.sim.core import COL_DELTA, ROW_DELTA, neighbour
 
 from .draws import choice, draw
 from .memory import (
@@ -69,8 +70,8 @@ BFS_DEPTH = 10
 NOT_IN = -1  # the cell is not in the BFS dict (outside the depth window, or Fog/Rigid/Flames)
 INF = 10000  # in the dict but unreachable
 
-_DR = np.array([0, -1, 1, 0, 0, 0], dtype=np.int64)
-_DC = np.array([0, 0, 0, -1, 1, 0], dtype=np.int64)
+_DR = ROW_DELTA
+_DC = COL_DELTA
 _WANDER_ORDER = np.array([STOP, LEFT, RIGHT, UP, DOWN], dtype=np.int64)
 _ON_BOMB_ORDER = np.array([RIGHT, LEFT, UP, DOWN], dtype=np.int64)
 
@@ -81,14 +82,7 @@ def _passable(v, enemy):
     return ((AGENT0 <= v <= 13) or (EXTRA_BOMB <= v <= KICK) or v == PASSAGE) and v != enemy
 
 
-@njit(cache=True, inline="always")
-def _next(cell, d):
-    """The cell one step from ``cell`` in direction ``d`` (0..4), or -1 off the board."""
-    r = cell // N + _DR[d]
-    c = cell % N + _DC[d]
-    if r < 0 or r >= N or c < 0 or c >= N:
-        return -1
-    return r * N + c
+_next = neighbour  # the cell one step from ``cell`` in direction ``d`` (0..4), or -1 off the board
 
 
 @njit(cache=True)

@@ -61,6 +61,10 @@ from .constants import (
 _DR = np.array([0, -1, 1, 0, 0, 0], dtype=np.int64)
 _DC = np.array([0, 0, 0, -1, 1, 0], dtype=np.int64)
 
+# public names for other rooms' compiled code (agents, features): one definition of the board geometry
+ROW_DELTA = _DR
+COL_DELTA = _DC
+
 # workspace layout (int32), so the hot step allocates nothing
 _W_OCCA = 0
 _W_OCCB = _W_OCCA + NCELLS
@@ -99,6 +103,9 @@ def _target(cell, d):
     if r < 0 or r >= N or c < 0 or c >= N:
         return -1
     return r * N + c
+
+
+neighbour = _target  # public name: the cell one step from ``cell`` in direction ``d``, or -1 off the board
 
 
 @njit(cache=True)
