@@ -206,36 +206,13 @@ def play_match(
 
 def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
     """Would ``seat`` also die in the step ``prev -> (a0, a1)`` if the other player's bombs were not there?
-    True: it was killed by its own bombs or walked into standing flames (a suicide)."""
-    from .sim.constants import (
-        A_ALIVE,
-        AGENT_FIELDS,
-        B_COL,
-        B_OWNER,
-        B_ROW,
-        BOMB,
-        BOMB_FIELDS,
-        MAX_BOMBS,
-        OFF_AGENTS,
-        OFF_BOARD,
-        OFF_BOMBS,
-        OFF_NBOMBS,
-        PASSAGE,
-        N,
-    )
-    from .sim.core import step
+    True: it was killed by its own bombs or walked into standing flames (a suicide). The env's rule
+    (:func:`pomrl.envs.games.is_suicide`), so evaluation and training count suicides alike."""
+    from .envs.games import is_suicide
+    from .sim.core import new_state, new_workspace
 
-    cf = prev.copy()
-    bombs = prev[OFF_BOMBS : OFF_BOMBS + int(prev[OFF_NBOMBS]) * BOMB_FIELDS].reshape(-1, BOMB_FIELDS)
-    mine = bombs[bombs[:, B_OWNER] != 1 - seat]
-    for row, col in bombs[bombs[:, B_OWNER] == 1 - seat][:, [B_ROW, B_COL]]:
-        if cf[OFF_BOARD + row * N + col] == BOMB:
-            cf[OFF_BOARD + row * N + col] = PASSAGE
-    cf[OFF_BOMBS : OFF_BOMBS + MAX_BOMBS * BOMB_FIELDS] = 0
-    cf[OFF_BOMBS : OFF_BOMBS + mine.size] = mine.reshape(-1)
-    cf[OFF_NBOMBS] = mine.shape[0]
-    step(cf, int(a0), int(a1))
-    return bool(cf[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0)
+    prev = np.ascontiguousarray(prev, dtype=np.int16)
+    return bool(is_suicide(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
 
 
 def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:

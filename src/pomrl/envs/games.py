@@ -193,6 +193,9 @@ def _is_suicide(prev, a0, a1, seat, cf, ws):
     return cf[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0
 
 
+is_suicide = _is_suicide  # public name (pomrl.evaluate counts suicides with the same rule as the env)
+
+
 @njit(cache=True)
 def step_games_nb(
     actions,
