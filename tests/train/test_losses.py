@@ -262,3 +262,13 @@ def test_a3c_update_path_learns_a_bandit():
         greedy = policy(env.reset())["action"]
     assert (greedy == 2).all()
     assert batch["next", "reward"].mean() > 0.5  # the sampled actions are mostly the good arm by now
+
+
+def test_auto_compute_dtype_needs_native_bf16_flags():
+    from pomrl.models.actor_critic import cpu_has_native_bf16
+
+    emulated = "processor\t: 0\nflags\t\t: fpu sse avx2 avx512f avx512bw avx512vl\n"
+    assert not cpu_has_native_bf16(emulated)  # AVX512 alone: oneDNN emulates bf16, slower than float32
+    assert cpu_has_native_bf16(emulated.replace("avx512vl", "avx512vl avx512_bf16"))
+    assert cpu_has_native_bf16(emulated.replace("avx512vl", "avx512vl amx_bf16 amx_tile"))
+    assert not cpu_has_native_bf16("")

@@ -41,11 +41,33 @@ MODEL_DEFAULTS = {
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
 
 
+#: CPU flags (``/proc/cpuinfo``) of native bf16 arithmetic; without them oneDNN emulates bf16 on AVX512, which
+#: is slower than float32 (measured: 1,550 vs 3,800 train frames/s on an AVX512 Xeon without them)
+NATIVE_BF16_FLAGS = ("amx_bf16", "avx512_bf16")
+
+
+def cpu_has_native_bf16(cpuinfo: str | None = None) -> bool:
+    """Whether the CPU has native bf16 arithmetic (AMX-BF16 or AVX512-BF16), from ``/proc/cpuinfo``'s flags
+    (``cpuinfo``: its text, for tests); False where it cannot be read."""
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo") as f:
+                cpuinfo = f.read()
+        except OSError:
+            return False
+    flags: set[str] = set()
+    for line in cpuinfo.splitlines():
+        if line.startswith("flags"):
+            flags.update(line.split(":", 1)[-1].split())
+    return any(f in flags for f in NATIVE_BF16_FLAGS)
+
+
 def resolve_compute_dtype(name: str) -> torch.dtype:
-    """``float32`` | ``bfloat16`` | ``auto`` (bfloat16 where oneDNN has native bf16 kernels, e.g. AVX512-BF16 /
-    AMX, else float32)."""
+    """``float32`` | ``bfloat16`` | ``auto`` (bfloat16 where the CPU has native bf16 arithmetic, AMX-BF16 or
+    AVX512-BF16, and oneDNN supports it; else float32)."""
     if name == "auto":
-        return torch.bfloat16 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else torch.float32
+        native = cpu_has_native_bf16() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
+        return torch.bfloat16 if native else torch.float32
     return {"float32": torch.float32, "bfloat16": torch.bfloat16}[name]
 
 
