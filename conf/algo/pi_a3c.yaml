@@ -9,6 +9,12 @@ entropy_coeff: 0.01       # lambda_H, weight of the entropy bonus; paper: 0.01
 imitation_coeff: 1.0      # lambda_PI, weight of -log pi(a_MCTS|s) on demonstrator workers; paper: 1
 critic_loss: l2           # l2 | l1 | smooth_l1; paper: l2 (squared advantage)
 a3c_loss_on_demo: true    # demonstrator trajectories also feed the A3C terms (off-policy: MCTS chose); paper: true
+imitation_target: action  # action (paper: -log pi(a_MCTS|s)) | visits (root visit distribution) | values (softmax(Q))
+imitation_temperature: 1.0  # T of the soft targets: visits^(1/T), softmax(Q/T); 0 = argmax; unused by action
+demo_replay: 0            # 0 = off (paper) | N: every worker replays the demonstrators' last N (obs, planner action)
+demo_replay_batch: 64     # pairs per replay minibatch (uniform, with replacement), one minibatch per worker update
+demo_replay_coeff: 1.0    # weight of the replay imitation term (same target as imitation_target)
+demo_replay_anneal_frames: 0  # 0 = constant weight; else it decays linearly to 0 over this many global frames
 lr: 1.0e-4                # Adam learning rate; paper: 1e-4
 adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..models import model_options
 from ..objectives import loss_options
+from .demo_replay import replay_options
 
 #: top-level keys a resumed run may change (budgets and reporting); every other key must match the run's
 RESUME_MUTABLE = {
@@ -98,7 +99,9 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
         raise ValueError(f"k={k} demonstrators need a demonstrator: use demo=mcts (or k=0 for plain A3C)")
     if k > 0 and algo["name"] == "a3c":
         raise ValueError(f"algo=a3c has no demonstrators but k={k}: use k=0 (or algo=pi_a3c)")
-    loss_options(algo)
+    loss_options(algo)  # includes algo.imitation_target / imitation_temperature
+    if replay_options(algo)["demo_replay"] > 0 and k == 0:
+        raise ValueError(f"algo.demo_replay={algo['demo_replay']} replays demonstrations but k=0: use k >= 1")
     _int(algo, "t_max", 1, "algo.")
     _num(algo, "lr", 0.0, "algo.", strict=True)
     _num(algo, "adam_eps", 0.0, "algo.", strict=True)

@@ -28,6 +28,7 @@ import torch
 
 from ..checkpoint import FINAL, LAST, save_checkpoint
 from ..models import make_actor_critic
+from .demo_replay import make_demo_replay
 from .factories import make_demonstrator, make_worker_env
 from .metrics import CSVWriter, Metrics
 from .shared import SharedAdam, make_counters
@@ -154,8 +155,17 @@ def run_training(
     msgs = ctx.Queue()
     lock = ctx.Lock() if algo.get("lock_updates") else None
     seeds = worker_seeds(int(cfg["seed"]), segment, workers)
+    replay = make_demo_replay(cfg)  # algo.demo_replay > 0: shared memory, allocated before the workers start
     specs = [
-        WorkerSpec(rank=r, is_demo=r < k, seed=seeds[r], cfg=cfg, env_factory=env_factory, demo_factory=demo_factory)
+        WorkerSpec(
+            rank=r,
+            is_demo=r < k,
+            seed=seeds[r],
+            cfg=cfg,
+            env_factory=env_factory,
+            demo_factory=demo_factory,
+            extra={"demo_replay": replay} if replay is not None else {},
+        )
         for r in range(workers)
     ]
     metrics = Metrics(int(cfg["stats_window"]))

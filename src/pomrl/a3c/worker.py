@@ -6,8 +6,10 @@ The worker function :func:`run_worker` is module-level so that ``spawn`` can pic
    losses; a demonstrator worker (rank < k) also builds its ``UCTDemonstrator`` behaviour policy;
 2. loops: copy the global weights into the local model; act ``t_max`` steps in every game (the policy samples;
    a demonstrator acts with the planner); compute the A3C loss (plus the imitation term on demonstrators) on
-   the ``[num_envs, t_max]`` window; backward; clip; point the shared parameters' grads at the local grads; step
-   the shared Adam; count frames and episodes; report to the parent;
+   the ``[num_envs, t_max]`` window (plus, with ``algo.demo_replay``, a replay term on a minibatch of the shared
+   demonstration buffer, which demonstrators fill with their windows' planner decisions); backward; clip; point
+   the shared parameters' grads at the local grads; step the shared Adam; count frames and episodes; report to
+   the parent;
 3. stops when the parent raises the stop flag or the global frame budget is spent.
 
 Errors are reported to the parent as ``("error", rank, traceback)``; SIGINT is ignored (the parent handles
@@ -63,9 +65,12 @@ def sync_local(local: nn.Module, shared: nn.Module) -> None:
             lp.copy_(gp)
 
 
-def step_keys(masked: bool, is_demo: bool) -> tuple[list, list]:
-    """The root and ``next`` keys a window keeps (everything the loss and the episode statistics read)."""
+def step_keys(masked: bool, is_demo: bool, soft_target: bool = False) -> tuple[list, list]:
+    """The root and ``next`` keys a window keeps (everything the loss and the episode statistics read);
+    ``soft_target``: a demonstrator also keeps the root's ``mcts_visits`` / ``mcts_values``."""
     root = list(STEP_KEYS) + (["action_mask"] if masked else []) + (["expert_action"] if is_demo else [])
+    if is_demo and soft_target:
+        root += ["mcts_visits", "mcts_values"]
     return root, list(NEXT_KEYS)
 
 
@@ -150,7 +155,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     t_max = int(algo["t_max"])
     total_frames = int(cfg["total_frames"])
     max_norm = algo.get("max_grad_norm")
-    root_keys, next_keys = step_keys(masked, spec.is_demo)
+    root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action")
+    replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs)
     use_collector = algo.get("rollout", "loop") == "collector"
@@ -169,7 +175,14 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
             else:
                 with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
                     batch, td = collect_window(env, behaviour, td, t_max, keys)
-            loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo)
+            replay_batch, replay_w = None, 0.0
+            if replay is not None:
+                if spec.is_demo:
+                    replay.write(batch, losses.imitation.tensor_keys.mask)
+                replay_batch, replay_w = replay.minibatch(counters.frames.value)
+            loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w)
+            if replay is not None:
+                logs["replay_fill"] = replay.fill
             model.zero_grad(set_to_none=True)
             loss.backward()
             if max_norm:

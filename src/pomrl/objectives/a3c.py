@@ -27,7 +27,7 @@ from torchrl.modules import ActorValueOperator
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import TD1Estimator
 
-from .imitation import PlannerImitationLoss
+from .imitation import PlannerImitationLoss, check_imitation_target
 
 #: the loss options (conf/algo/pi_a3c.yaml) and the paper's values
 LOSS_DEFAULTS = {
@@ -38,6 +38,8 @@ LOSS_DEFAULTS = {
     "imitation_coeff": 1.0,
     "critic_loss": "l2",
     "a3c_loss_on_demo": True,
+    "imitation_target": "action",
+    "imitation_temperature": 1.0,
 }
 
 
@@ -52,6 +54,7 @@ class A3CLosses:
     imitation: PlannerImitationLoss
     policy_coeff: float
     a3c_loss_on_demo: bool
+    replay: PlannerImitationLoss | None = None  # the demonstration-replay term, on the full policy operator
 
 
 def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -64,6 +67,7 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
             raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
     if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
         raise ValueError(f"algo.critic_loss must be l2 | l1 | smooth_l1, got {opts['critic_loss']!r}")
+    check_imitation_target(opts["imitation_target"], opts["imitation_temperature"], "algo.")
     return opts
 
 
@@ -71,7 +75,9 @@ def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = N
     """Build the A3C + planner-imitation losses on ``model`` (from :func:`pomrl.models.make_actor_critic`).
 
     ``cfg`` holds the loss options (gamma, value_coeff, policy_coeff, entropy_coeff, imitation_coeff,
-    critic_loss, a3c_loss_on_demo); missing ones take the paper's values.
+    critic_loss, a3c_loss_on_demo, imitation_target, imitation_temperature); missing ones take the paper's
+    values. The imitation target also applies to the demonstration-replay term (``replay``, on the policy
+    operator: replayed pairs carry observations, not the trunk's ``hidden``).
     """
     opts = loss_options(cfg)
     policy_head, value_head = model.get_policy_head(), model.get_value_head()
@@ -83,7 +89,9 @@ def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = N
         loss_critic_type=opts["critic_loss"],
     )
     estimator = TD1Estimator(gamma=float(opts["gamma"]), value_network=None)
-    imitation = PlannerImitationLoss(policy_head, coeff=float(opts["imitation_coeff"]))
+    target = {"target": opts["imitation_target"], "temperature": float(opts["imitation_temperature"])}
+    imitation = PlannerImitationLoss(policy_head, coeff=float(opts["imitation_coeff"]), **target)
+    replay = PlannerImitationLoss(model.get_policy_operator(), **target)
     return A3CLosses(
         trunk=model.module[0],
         value_head=value_head,
@@ -92,6 +100,7 @@ def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = N
         imitation=imitation,
         policy_coeff=float(opts["policy_coeff"]),
         a3c_loss_on_demo=bool(opts["a3c_loss_on_demo"]),
+        replay=replay,
     )
 
 
@@ -118,13 +127,23 @@ def next_state_values(losses: A3CLosses, batch: TensorDictBase, values: torch.Te
     return next_values.detach()
 
 
-def a3c_loss(losses: A3CLosses, batch: TensorDictBase, *, is_demo: bool) -> tuple[torch.Tensor, dict[str, float]]:
+def a3c_loss(
+    losses: A3CLosses,
+    batch: TensorDictBase,
+    *,
+    is_demo: bool,
+    replay: TensorDictBase | None = None,
+    replay_weight: float = 1.0,
+) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss of one update on a ``[B, T]`` window (time last) and its logged parts.
 
     Non-demonstrator workers: the A3C terms. Demonstrator workers (``is_demo``): the imitation term on
-    ``expert_action``, plus the A3C terms when ``a3c_loss_on_demo`` (paper: yes). Returns ``(loss, logs)`` where
-    ``logs`` maps ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy`` and, on
-    demonstrators, ``imitation``, ``imitation_agreement`` to floats.
+    ``expert_action``, plus the A3C terms when ``a3c_loss_on_demo`` (paper: yes). Any worker given a ``replay``
+    minibatch (``algo.demo_replay``: pairs from the shared demonstration buffer) adds ``replay_weight`` times the
+    imitation loss on it. Returns ``(loss, logs)`` where ``logs`` maps ``objective``, ``critic``,
+    ``entropy_bonus`` (the weighted loss terms), ``entropy``, on demonstrators ``imitation``,
+    ``imitation_agreement`` (and ``imitation_target_entropy`` with a soft target), and with a replay minibatch
+    ``replay_loss`` (the weighted term) and ``replay_agreement`` to floats.
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
@@ -161,4 +180,11 @@ def a3c_loss(losses: A3CLosses, batch: TensorDictBase, *, is_demo: bool) -> tupl
         out = losses.imitation(batch)
         total = total + out["loss_imitation"]
         logs.update(imitation=out["loss_imitation"].item(), imitation_agreement=out["imitation_agreement"].item())
+        if losses.imitation.target != "action":
+            logs["imitation_target_entropy"] = out["imitation_target_entropy"].item()
+    if replay is not None:
+        out = losses.replay(replay)
+        term = replay_weight * out["loss_imitation"]
+        total = total + term
+        logs.update(replay_loss=term.item(), replay_agreement=out["imitation_agreement"].item())
     return total, logs
