@@ -57,7 +57,9 @@ def test_keys_shapes_and_dtypes():
     chosen = td["mcts_visits"].gather(-1, td["action"][:, None]).squeeze(-1)
     assert torch.all(chosen == td["mcts_visits"].max(-1).values)  # the robust child
     assert demo.in_keys == ["state", "seat"]
-    assert demo.out_keys == ["action", "expert_action", "mcts_visits", "mcts_values"]
+    assert demo.out_keys == ["action", "expert_action", "mcts_visits", "mcts_values", "planner_step", "mcts_rollouts"]
+    assert td["planner_step"].dtype == torch.bool and td["planner_step"].all()  # trigger=always: every game
+    assert td["mcts_rollouts"].dtype == torch.int64 and torch.all(td["mcts_rollouts"] == 40)
 
 
 def test_same_as_the_searcher_and_reproducible():

@@ -20,6 +20,11 @@ The rule (``safe_random_act``), on the current state, from the agent's own point
    cell is deadly (a time-expanded reachability on 64-bit bitboards).
 4. Draw uniformly among the safe actions; if there is none, among the actions whose first step is not deadly;
    if none either, among all 6. One ``choice`` per decision from ``src``.
+
+The candidate set of rule 4 is one compiled function, :func:`safe_action_bits` (a 6-bit mask; never empty), also
+written as a bool[6] mask by :func:`safe_action_mask` (the env's ``safe_mask`` key, the policy's ``action_filter:
+safe``, the UCT root filter). :func:`danger_timeline` (rule 1 on a state) also serves
+:func:`pomrl.mcts.danger.is_danger`.
 """
 
 from __future__ import annotations
@@ -56,7 +61,7 @@ from pomrl.sim.constants import (
 from pomrl.sim.core import COL_DELTA, ROW_DELTA
 
 from .draws import choice
-from .memory import SCR_AUX, SCR_BBS, SCR_SEEN, SCR_SMALL
+from .memory import SCR_AUX, SCR_BBS, SCR_SEEN
 
 T_MAX = 16  # time slots 0..15; bombs explode by step 10, flames last to step 12
 
@@ -79,6 +84,9 @@ def _bit(cell):
 def _expand(r):
     """Cells one step (4-neighbour) from the set ``r``."""
     return (r >> _S8) | (r << _S8) | ((r >> _S1) & ~_COL7) | ((r << _S1) & ~_COL0)
+
+
+expand_bits = _expand  # public name (pomrl.mcts.danger)
 
 
 @njit(cache=True)
@@ -159,14 +167,39 @@ def _survives(start, deadly, blocked, last, enemy_bit):
 
 
 @njit(cache=True)
-def safe_random_act(s, seat, mem, src):
-    """The safe_random action (0..5) of agent ``seat`` in state ``s`` (rule in the module docstring).
+def load_bombs(s, cells, blasts, expl):
+    """Copy the bomb list of ``s`` into ``cells`` (row * 8 + col), ``blasts`` and ``expl`` (steps until it explodes,
+    its life); returns the number of bombs."""
+    nb = s[OFF_NBOMBS]
+    for k in range(nb):
+        bo = OFF_BOMBS + k * BOMB_FIELDS
+        cells[k] = s[bo + B_ROW] * N + s[bo + B_COL]
+        blasts[k] = s[bo + B_BLAST]
+        expl[k] = s[bo + B_LIFE]
+    return nb
 
-    Uses the scratch part of ``mem``; ``src`` is a :mod:`pomrl.agents.draws` source. A dead agent returns Stop.
+
+@njit(cache=True)
+def danger_timeline(s, cells, blasts, expl, deadly, blocked):
+    """The danger timeline of the bombs and flames of ``s`` (rule 1 of the module docstring): fills ``deadly[k]`` /
+    ``blocked[k]`` (uint64 bitboards [T_MAX], arrival after step k) using ``cells`` / ``blasts`` / ``expl`` (int
+    arrays of >= NCELLS slots) as scratch; returns the last step at which some cell is deadly (0 if none)."""
+    nb = load_bombs(s, cells, blasts, expl)
+    board = s[OFF_BOARD : OFF_BOARD + NCELLS]
+    flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
+    return _timeline(board, cells, blasts, expl, nb, deadly, blocked, flames)
+
+
+@njit(cache=True)
+def safe_action_bits(s, seat, mem):
+    """The actions safe_random draws from, as a 6-bit mask (bit ``a`` = action ``a``): the safe actions of rule 3,
+    else those whose first step is not deadly, else all 6 (rule 4; never 0). A dead agent gets Stop only.
+
+    Uses the scratch part of ``mem`` (:mod:`pomrl.agents.memory`).
     """
     ao = OFF_AGENTS + seat * AGENT_FIELDS
     if s[ao + A_ALIVE] == 0:
-        return STOP
+        return 1
     board = s[OFF_BOARD : OFF_BOARD + NCELLS]
     flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
     me = s[ao + A_ROW] * N + s[ao + A_COL]
@@ -174,30 +207,24 @@ def safe_random_act(s, seat, mem, src):
     enemy_bit = _ZERO
     if s[eo + A_ALIVE] != 0 and board[s[eo + A_ROW] * N + s[eo + A_COL]] == AGENT0 + 1 - seat:
         enemy_bit = _bit(s[eo + A_ROW] * N + s[eo + A_COL])
-    nb = s[OFF_NBOMBS]
     # bomb list (+ one slot for the bomb this agent may lay), in the scratch plane
     cells = mem[SCR_BBS : SCR_BBS + NCELLS]
     blasts = mem[SCR_SEEN : SCR_SEEN + NCELLS]
     expl = mem[SCR_AUX : SCR_AUX + NCELLS]
-    bomb_here = False
-    kicker = s[ao + A_KICK] != 0
-    bomb_cells = _ZERO
-    for k in range(nb):
-        bo = OFF_BOMBS + k * BOMB_FIELDS
-        cells[k] = s[bo + B_ROW] * N + s[bo + B_COL]
-        bomb_cells |= _bit(cells[k])
-        blasts[k] = s[bo + B_BLAST]
-        expl[k] = s[bo + B_LIFE]
-        if cells[k] == me:
-            bomb_here = True
     masks = np.empty((2, T_MAX), dtype=np.uint64)  # the one allocation: 2 x 16 bitboards
     deadly = masks[0]
     blocked = masks[1]
-    safe = mem[SCR_SMALL : SCR_SMALL + 6]
-    ok1 = mem[SCR_SMALL + 6 : SCR_SMALL + 12]
-    nsafe = 0
-    nok1 = 0
-    last = _timeline(board, cells, blasts, expl, nb, deadly, blocked, flames)
+    last = danger_timeline(s, cells, blasts, expl, deadly, blocked)
+    nb = s[OFF_NBOMBS]
+    bomb_here = False
+    bomb_cells = _ZERO
+    for k in range(nb):
+        bomb_cells |= _bit(cells[k])
+        if cells[k] == me:
+            bomb_here = True
+    kicker = s[ao + A_KICK] != 0
+    safe = 0
+    ok1 = 0
     for a in range(6):  # Bomb last: its timeline overwrites the shared one
         if a == 5:
             if bomb_here or s[ao + A_AMMO] <= 0:
@@ -224,21 +251,54 @@ def safe_random_act(s, seat, mem, src):
             ok_first = (deadly[1] & _bit(t)) == _ZERO
             ok_all = _survives(t, deadly, blocked, last, enemy_bit)
         if ok_all:
-            safe[nsafe] = a
-            nsafe += 1
+            safe |= 1 << a
         if ok_first:
-            ok1[nok1] = a
-            nok1 += 1
+            ok1 |= 1 << a
     # a Bomb that lays nothing behaves like Stop
     if bomb_here or s[ao + A_AMMO] <= 0:
-        if nsafe > 0 and safe[0] == 0:
-            safe[nsafe] = 5
-            nsafe += 1
-        if nok1 > 0 and ok1[0] == 0:
-            ok1[nok1] = 5
-            nok1 += 1
-    if nsafe > 0:
-        return safe[choice(src, nsafe)]
-    if nok1 > 0:
-        return ok1[choice(src, nok1)]
-    return choice(src, 6)
+        safe |= (safe & 1) << 5
+        ok1 |= (ok1 & 1) << 5
+    if safe != 0:
+        return safe
+    if ok1 != 0:
+        return ok1
+    return 63
+
+
+@njit(cache=True)
+def safe_action_mask(s, seat, mem, out6):
+    """Write into ``out6`` (bool[6]) the actions safe_random draws from (:func:`safe_action_bits`): the actions the
+    known bombs and flames do not make fatal, with safe_random's fallbacks, so at least one is true."""
+    bits = safe_action_bits(s, seat, mem)
+    for a in range(6):
+        out6[a] = (bits >> a) & 1 != 0
+
+
+@njit(cache=True)
+def safe_action_mask_batch(states, seats, mem, out):
+    """:func:`safe_action_mask` for every game of ``states [B, S]`` into ``out`` (bool [B, 6]); ``mem`` is one
+    scratch memory row (``int16[MEMORY_SIZE]``)."""
+    for b in range(states.shape[0]):
+        safe_action_mask(states[b], seats[b], mem, out[b])
+
+
+@njit(cache=True)
+def safe_random_act(s, seat, mem, src):
+    """The safe_random action (0..5) of agent ``seat`` in state ``s`` (rule in the module docstring): one
+    ``choice`` among the actions of :func:`safe_action_bits`, in increasing order.
+
+    Uses the scratch part of ``mem``; ``src`` is a :mod:`pomrl.agents.draws` source. A dead agent returns Stop.
+    """
+    if s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0:
+        return STOP
+    bits = safe_action_bits(s, seat, mem)
+    n = 0
+    for a in range(6):
+        n += (bits >> a) & 1
+    k = choice(src, n)
+    for a in range(6):
+        if (bits >> a) & 1:
+            if k == 0:
+                return a
+            k -= 1
+    return STOP

@@ -2,8 +2,10 @@
 
 ``UCTDemonstrator`` reads ``state`` (int16 ``[B, S]``) and ``seat`` (int64 ``[B]``), runs one UCT search per game
 (:class:`pomrl.mcts.uct.UCTSearch`) and writes ``action`` and ``expert_action`` (int64 ``[B]``), ``mcts_visits``
-(float32 ``[B, 6]``, root visit counts summing to ``rollouts``) and ``mcts_values`` (float32 ``[B, 6]``, mean value
-of each root action from the searcher's view). With an ``actor`` it first runs the actor on the TensorDict (so its
+(float32 ``[B, 6]``, root visit counts summing to the move's rollouts) and ``mcts_values`` (float32 ``[B, 6]``,
+mean value of each root action from the searcher's view), ``planner_step`` (bool ``[B]``) and ``mcts_rollouts``
+(int64 ``[B]``); the research options (``trigger``, ``budget``, ``action_filter``, a learned opponent model) are
+in the class docstring and ``docs/mcts.md``. With an ``actor`` it first runs the actor on the TensorDict (so its
 logits / log-probs are there for the imitation loss and for logging), keeps the actor's own sampled action under
 ``actor_action``, and then overwrites ``action`` with the planner's move.
 
@@ -25,9 +27,13 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from ..sim.constants import A_AMMO, A_BLAST, A_KICK, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS
+from .budget import AdaptiveBudget
+from .danger import is_danger_batch
 from .uct import DEFAULT_C, DEFAULT_DEPTH, UCTSearch
 
-OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values"]
+OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values", "planner_step", "mcts_rollouts"]
+TRIGGERS = ("always", "danger")
+BUDGETS = ("fixed", "adaptive")
 
 
 class UCTDemonstrator(TensorDictModuleBase):
@@ -36,7 +42,19 @@ class UCTDemonstrator(TensorDictModuleBase):
     Args: ``rollouts`` (iterations per move; paper 75 or 150), ``depth`` (max depth from the root; paper 25),
     ``c`` (UCB1 constant; paper sqrt(2)), ``tie_mode`` (``paper`` | ``reference``, the reward the search backs up
     for ties), ``seed`` (the search streams; slot ``b`` of the batch owns stream ``b``), ``rollout_policy``
-    (optional, see the module docstring), ``actor`` (optional TensorDictModule run first).
+    (optional, see the module docstring), ``actor`` (optional TensorDictModule run first), ``opponent`` /
+    ``rollout_opponent`` (the opponent model in the search, :class:`pomrl.mcts.UCTSearch`; ``learned`` trains
+    one online, :meth:`window_logs`), ``trigger`` (``always``: the planner acts on every game, the paper;
+    ``danger``: only on the games where :func:`pomrl.mcts.danger.is_danger` holds, the ``actor``'s sampled action
+    elsewhere), ``budget`` (``fixed``: ``rollouts`` per move; ``adaptive``: :class:`pomrl.mcts.budget.AdaptiveBudget`
+    with ``adaptive_ratio``), ``action_filter`` (``none`` | ``safe``: the root of the search keeps only safe
+    actions), ``opp_model_lr`` / ``opp_model_steps`` (the learned opponent model's Adam learning rate and steps per
+    window).
+
+    Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
+    each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the
+    actor's action (masked out of the imitation loss by ``planner_step``) and ``mcts_visits`` / ``mcts_values``
+    are 0.
     """
 
     def __init__(
@@ -50,8 +68,27 @@ class UCTDemonstrator(TensorDictModuleBase):
         actor: TensorDictModuleBase | None = None,
         opponent: str = "random",
         rollout_opponent: str | None = None,
+        trigger: str = "always",
+        budget: str = "fixed",
+        action_filter: str = "none",
+        adaptive_ratio: float = 4.0,
+        opp_model_lr: float = 1e-2,
+        opp_model_steps: int = 4,
     ):
         super().__init__()
+        if trigger not in TRIGGERS:
+            raise ValueError(f"trigger: expected one of {list(TRIGGERS)}, got {trigger!r}")
+        if budget not in BUDGETS:
+            raise ValueError(f"budget: expected one of {list(BUDGETS)}, got {budget!r}")
+        if trigger == "danger" and actor is None:
+            raise ValueError("trigger=danger needs an actor: the policy that acts on the quiet games")
+        self.trigger, self.budget = trigger, budget
+        self.controller = AdaptiveBudget(rollouts, adaptive_ratio) if budget == "adaptive" else None
+        self.learner = None
+        if "learned" in (opponent, rollout_opponent):
+            from .opponent_learner import OpponentModelLearner
+
+            self.learner = OpponentModelLearner(lr=opp_model_lr, steps=opp_model_steps, seed=seed)
         self.search = UCTSearch(
             rollouts,
             depth,
@@ -61,6 +98,9 @@ class UCTDemonstrator(TensorDictModuleBase):
             _numpy_policy(rollout_policy),
             opponent=opponent,
             rollout_opponent=rollout_opponent,
+            action_filter=action_filter,
+            opponent_weights=self.learner.weights if self.learner is not None else None,
+            max_rollouts=self.controller.cap if self.controller is not None else None,
         )
         self.actor = actor
         self.in_keys = ["state", "seat"] + [k for k in (actor.in_keys if actor is not None else []) if k != "state"]
@@ -79,17 +119,72 @@ class UCTDemonstrator(TensorDictModuleBase):
         state = td.get("state")
         seat = td.get("seat")
         unbatched = state.ndim == 1
-        states = state.reshape(-1, state.shape[-1]).cpu().numpy()
-        seats = seat.reshape(-1).cpu().numpy().astype(np.int64)
-        actions, visits, values = self.search.search(states, seats)
+        states = np.ascontiguousarray(state.reshape(-1, state.shape[-1]).cpu().numpy())
+        seats = np.ascontiguousarray(seat.reshape(-1).cpu().numpy().astype(np.int64))
+        n = states.shape[0]
+        danger = None
+        if self.trigger == "danger" or self.controller is not None:
+            danger = np.zeros(n, dtype=np.bool_)
+            is_danger_batch(states, seats, danger)
+        planner = danger if self.trigger == "danger" else np.ones(n, dtype=np.bool_)
+        budgets = None
+        if self.controller is not None:
+            budgets = self.controller.budgets(danger[planner])
+        rollouts = np.zeros(n, dtype=np.int64)
+        if planner.all():
+            actions, visits, values = self.search.search(states, seats, budgets=budgets)
+            rollouts[:] = self.search.rollouts if budgets is None else budgets
+        else:
+            actions = np.zeros(n, dtype=np.int64)
+            visits = np.zeros((n, NUM_ACTIONS), dtype=np.float32)
+            values = np.zeros((n, NUM_ACTIONS), dtype=np.float32)
+            idx = np.flatnonzero(planner)
+            if idx.size:  # game b keeps drawing from stream b
+                streams = self.search.streams(n)
+                sub = streams[idx]
+                a, v, q = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
+                streams[idx] = sub
+                actions[idx], visits[idx], values[idx] = a, v, q
+                rollouts[idx] = self.search.rollouts if budgets is None else budgets
         shape = state.shape[:-1] if not unbatched else ()
         device = state.device
         a = torch.from_numpy(actions).to(device).reshape(shape)
+        step = torch.from_numpy(planner).to(device).reshape(shape)
+        if self.trigger == "danger":
+            a = torch.where(step, a, td.get("actor_action").reshape(shape))
         td.set("action", a)
         td.set("expert_action", a.clone())
         td.set("mcts_visits", torch.from_numpy(visits).to(device).reshape(*shape, NUM_ACTIONS))
         td.set("mcts_values", torch.from_numpy(values).to(device).reshape(*shape, NUM_ACTIONS))
+        td.set("planner_step", step)
+        td.set("mcts_rollouts", torch.from_numpy(rollouts).to(device).reshape(shape))
         return td
+
+    def window_keys(self) -> tuple[list[str], list[str]]:
+        """The root and ``next`` keys a worker's window must keep for :meth:`window_logs`."""
+        root = ["planner_step", "mcts_rollouts"]
+        if self.learner is None:
+            return root, []
+        return root + ["state", "seat"], ["opponent_action"]
+
+    def window_logs(self, batch: TensorDictBase) -> dict[str, float]:
+        """After a worker's window (``[B, T]``): the planner's share of steps (``planner_share``), the mean and 90th
+        percentile of the rollouts per planner move (``rollouts_mean``, ``rollouts_p90``) and, with the learned
+        opponent model, its accuracy on this window before it learns from it (``opp_model_acc``; then a few Adam
+        steps, and the search's weights are updated in place)."""
+        logs: dict[str, float] = {}
+        planner = batch.get("planner_step").reshape(-1)
+        logs["planner_share"] = float(planner.float().mean())
+        r = batch.get("mcts_rollouts").reshape(-1)[planner].double()
+        if r.numel():
+            logs["rollouts_mean"] = float(r.mean())
+            logs["rollouts_p90"] = float(torch.quantile(r, 0.9))
+        if self.learner is not None:
+            states = batch.get("state").reshape(-1, batch.get("state").shape[-1]).cpu().numpy()
+            seats = 1 - batch.get("seat").reshape(-1).cpu().numpy().astype(np.int64)
+            acts = batch.get(("next", "opponent_action")).reshape(-1).cpu().numpy()
+            logs["opp_model_acc"] = self.learner.update(states, seats, acts)
+        return logs
 
 
 def _numpy_policy(policy: Callable | None) -> Callable | None:

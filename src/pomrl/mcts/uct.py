@@ -55,15 +55,22 @@ from numba import njit
 from ..agents.memory import MEM_PERSISTENT, MEMORY_SIZE
 from ..agents.policy import OPPONENTS, RANDOM
 from ..agents.policy import act as agent_act
+from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
 from ..sim.core import WORKSPACE_SIZE, copy_state, is_done, reward, step_ws
 from ..sim.rng import make_rngs, randint, uniform
+from .opponent_model import DEFAULT_HIDDEN, learned_act, num_weights, scratch_size
 
 DEFAULT_DEPTH = 25
 DEFAULT_C = math.sqrt(2.0)
 
 # status of a descent
-LEAF, TERMINAL, DEPTH_LIMIT = 0, 1, 2
+LEAF, TERMINAL, DEPTH_LIMIT, SKIPPED = 0, 1, 2, 3
+
+LEARNED = 4  # the learned opponent model (pomrl.mcts.opponent_model), next to the agent kinds of pomrl.agents
+#: the opponent models of the search: the built-in agents and ``learned``
+OPPONENT_MODELS = {**OPPONENTS, "learned": LEARNED}
+ACTION_FILTERS = ("none", "safe")
 
 
 class SearchWorkspace:
@@ -73,13 +80,16 @@ class SearchWorkspace:
     ``n_children [B, budget+1]``, ``visits [B, budget+1]``, ``value_sum [B, budget+1]``, ``n_nodes [B]``,
     ``path [B, depth+1]`` (node indices of the current iteration), ``path_len [B]``, ``status [B]`` and
     ``leaf_value [B]`` (the result of the last descent), ``leaf_depth [B]``, ``states [B, S]`` (working
-    states), ``sim_ws [B, W]`` (simulator scratch) and ``opp_mem [B, M]`` (the opponent model's agent memory).
+    states), ``sim_ws [B, W]`` (simulator scratch), ``opp_mem [B, M]`` (the opponent model's agent memory),
+    ``opp_scr [B, K]`` (the learned opponent model's float scratch, ``K = scratch_size(hidden)``), ``allowed
+    [B, 6]`` (the root actions the search may take; all true unless the safe filter is on), ``budgets [B]`` (the
+    iterations of each game's search; ``budget`` is their maximum).
     """
 
-    def __init__(self, batch: int, budget: int, depth: int):
+    def __init__(self, batch: int, budget: int, depth: int, hidden: int = DEFAULT_HIDDEN):
         if batch < 1 or budget < 1 or depth < 1:
             raise ValueError(f"workspace: batch, budget and depth must be >= 1, got {batch}, {budget}, {depth}")
-        self.batch, self.budget, self.depth = int(batch), int(budget), int(depth)
+        self.batch, self.budget, self.depth, self.hidden = int(batch), int(budget), int(depth), int(hidden)
         cap = self.budget + 1
         self.children = np.full((batch, cap, NUM_ACTIONS), -1, dtype=np.int32)
         self.n_children = np.zeros((batch, cap), dtype=np.int8)
@@ -94,10 +104,13 @@ class SearchWorkspace:
         self.states = np.zeros((batch, STATE_SIZE), dtype=np.int16)
         self.sim_ws = np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32)
         self.opp_mem = np.zeros((batch, MEMORY_SIZE), dtype=np.int16)
+        self.opp_scr = np.zeros((batch, scratch_size(self.hidden)), dtype=np.float64)
+        self.allowed = np.ones((batch, NUM_ACTIONS), dtype=np.bool_)
+        self.budgets = np.zeros(batch, dtype=np.int64)
 
-    def fits(self, batch: int, budget: int, depth: int) -> bool:
+    def fits(self, batch: int, budget: int, depth: int, hidden: int = DEFAULT_HIDDEN) -> bool:
         """Whether this workspace can hold ``batch`` searches of ``budget`` iterations to ``depth``."""
-        return batch <= self.batch and budget <= self.budget and depth <= self.depth
+        return batch <= self.batch and budget <= self.budget and depth <= self.depth and hidden <= self.hidden
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -105,12 +118,15 @@ class SearchWorkspace:
 
 
 @njit(cache=True, inline="always")
-def _opp_action(st, seat, opp_kind, opp_mem, rng):
-    """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), else the agent."""
+def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr):
+    """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), a draw from the
+    learned model (weights ``opp_net``, scratch ``opp_scr``) for LEARNED, else the agent's."""
     if opp_kind == RANDOM:
         return randint(rng, NUM_ACTIONS)
     if st[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] == 0:
         return 0
+    if opp_kind == LEARNED:
+        return learned_act(st, 1 - seat, opp_net, opp_scr, rng)
     return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
@@ -149,11 +165,16 @@ def _descend(
     path,
     opp_kind,
     opp_mem,
+    opp_net,
+    opp_scr,
+    allowed,
+    n_allowed,
 ):
     """Selection + expansion of one iteration. Returns (new n_nodes, path length, status, value, leaf depth).
 
     On return ``st`` holds the state reached; ``status`` is LEAF (rollout needed), TERMINAL (``value`` is the
-    terminal reward) or DEPTH_LIMIT (value 0).
+    terminal reward) or DEPTH_LIMIT (value 0). At the root only the ``n_allowed`` actions with ``allowed[a]``
+    are expanded and selected (all 6 unless the safe filter is on); below the root all 6.
     """
     copy_state(st, root)
     for i in range(MEM_PERSISTENT):  # a stateful opponent model starts each simulation with a blank memory
@@ -166,12 +187,13 @@ def _descend(
         if d >= depth:
             return n_nodes, plen, DEPTH_LIMIT, 0.0, d
         nc = n_children[node]
-        if nc < NUM_ACTIONS:
-            # expansion: the k-th untried action, k uniform
-            k = randint(rng, NUM_ACTIONS - nc)
+        lim = n_allowed if node == 0 else NUM_ACTIONS
+        if nc < lim:
+            # expansion: the k-th untried (allowed) action, k uniform
+            k = randint(rng, lim - nc)
             a = 0
             for x in range(NUM_ACTIONS):
-                if children[node, x] < 0:
+                if children[node, x] < 0 and (node != 0 or allowed[x]):
                     if k == 0:
                         a = x
                         break
@@ -185,26 +207,28 @@ def _descend(
             value_sum[new] = 0.0
             children[node, a] = new
             n_children[node] = nc + 1
-            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
+            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
             path[plen] = new
             plen += 1
             d += 1
             if is_done(st):
                 return n_nodes, plen, TERMINAL, float(reward(st, seat, tie_mode)), d
             return n_nodes, plen, LEAF, 0.0, d
-        # selection by UCB1 (all children visited at least once here)
+        # selection by UCB1 (all children visited at least once here; a filtered root action has none)
         log_n = math.log(visits[node])
         best_a = 0
         best_u = -1e300
         for x in range(NUM_ACTIONS):
             ch = children[node, x]
+            if ch < 0:
+                continue
             n = visits[ch]
             u = value_sum[ch] / n + c * math.sqrt(log_n / n)
             if u > best_u:
                 best_u = u
                 best_a = x
         node = children[node, best_a]
-        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
+        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
         path[plen] = node
         plen += 1
         d += 1
@@ -224,11 +248,11 @@ def _sample(probs, rng):
 
 
 @njit(cache=True)
-def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem):
+def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_scr):
     """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
     while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
-        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng), sim_ws)
+        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
         d += 1
         if is_done(st):
             return float(reward(st, seat, tie_mode))
@@ -267,10 +291,19 @@ def _root_stats(children, visits, value_sum, out_visits, out_values):
 
 
 @njit(cache=True)
+def _count(allowed):
+    n = 0
+    for a in range(NUM_ACTIONS):
+        if allowed[a]:
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def search_batch(
     roots,
     seats,
-    budget,
+    budgets,
     depth,
     c,
     tie_mode,
@@ -285,16 +318,20 @@ def search_batch(
     opp_kind,
     roll_kind,
     opp_mem,
+    opp_net,
+    opp_scr,
+    allowed,
     out_actions,
     out_visits,
     out_values,
 ):
     """Vanilla UCT with uniform random rollouts for every game ``b`` of ``roots [B, S]``.
 
-    ``seats [B]`` the searching player, ``rngs [B, 1]`` the per-game streams, ``opp_kind`` / ``roll_kind``
-    the opponent model in the tree / in the rollouts (agent kinds of :mod:`pomrl.agents`; RANDOM for the
-    paper), the other arrays from a :class:`SearchWorkspace`; writes ``out_actions [B]``,
-    ``out_visits [B, 6]``, ``out_values [B, 6]``.
+    ``seats [B]`` the searching player, ``budgets [B]`` the iterations of each game's search, ``rngs [B, 1]``
+    the per-game streams, ``opp_kind`` / ``roll_kind`` the opponent model in the tree / in the rollouts (agent
+    kinds of :mod:`pomrl.agents` or LEARNED; RANDOM for the paper), ``opp_net`` the learned model's flat weights
+    (any float32 array when unused), ``allowed [B, 6]`` the root actions each search may take, the other arrays
+    from a :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
     """
     dummy = np.zeros(NUM_ACTIONS, dtype=np.float64)
     for b in range(roots.shape[0]):
@@ -308,14 +345,36 @@ def search_batch(
         sws = sim_ws[b]
         seat = seats[b]
         om = opp_mem[b]
+        osc = opp_scr[b]
+        alw = allowed[b]
+        n_alw = _count(alw)
         _reset_tree(ch, nch, vis, vs)
         n_nodes = 1
-        for _ in range(budget):
+        for _ in range(budgets[b]):
             n_nodes, plen, status, v, d = _descend(
-                roots[b], seat, depth, c, tie_mode, rng, st, sws, ch, nch, vis, vs, n_nodes, pth, opp_kind, om
+                roots[b],
+                seat,
+                depth,
+                c,
+                tie_mode,
+                rng,
+                st,
+                sws,
+                ch,
+                nch,
+                vis,
+                vs,
+                n_nodes,
+                pth,
+                opp_kind,
+                om,
+                opp_net,
+                osc,
+                alw,
+                n_alw,
             )
             if status == LEAF:
-                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om)
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om, opp_net, osc)
             _backprop(pth, plen, vis, vs, v)
         out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
 
@@ -350,9 +409,18 @@ def descend_batch(
     leaf_depth,
     opp_kind,
     opp_mem,
+    opp_net,
+    opp_scr,
+    allowed,
+    budgets,
+    iteration,
 ):
-    """Selection + expansion of one iteration in every game; leaves the reached states in ``states``."""
+    """Selection + expansion of iteration ``iteration`` in every game whose budget is larger (the others get
+    status SKIPPED); leaves the reached states in ``states``."""
     for b in range(roots.shape[0]):
+        if iteration >= budgets[b]:
+            status[b] = SKIPPED
+            continue
         nn, plen, stt, v, d = _descend(
             roots[b],
             seats[b],
@@ -370,6 +438,10 @@ def descend_batch(
             path[b],
             opp_kind,
             opp_mem[b],
+            opp_net,
+            opp_scr[b],
+            allowed[b],
+            _count(allowed[b]),
         )
         n_nodes[b] = nn
         path_len[b] = plen
@@ -396,9 +468,14 @@ def finish_batch(
     probs,
     opp_kind,
     opp_mem,
+    opp_net,
+    opp_scr,
 ):
-    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent model's) and backpropagation."""
+    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent model's) and backpropagation
+    (games with status SKIPPED are left alone)."""
     for b in range(seats.shape[0]):
+        if status[b] == SKIPPED:
+            continue
         v = leaf_value[b]
         if status[b] == LEAF:
             v = _rollout(
@@ -413,6 +490,8 @@ def finish_batch(
                 True,
                 opp_kind,
                 opp_mem[b],
+                opp_net,
+                opp_scr[b],
             )
         _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
 
@@ -465,8 +544,9 @@ class UCTSearch:
     """A reusable UCT searcher: fixed parameters, one workspace, one random stream per batch slot.
 
     ``search(states [B, S] int16, seats [B]) -> (actions int64 [B], visits float32 [B, 6], values float32 [B, 6])``.
-    ``visits`` are the root visit counts (they sum to ``rollouts``), ``values`` the mean backed-up value of each
-    root action (0 for an action never tried, which only happens when ``rollouts < 6``).
+    ``visits`` are the root visit counts (they sum to the game's budget, ``rollouts`` by default), ``values`` the
+    mean backed-up value of each root action (0 for an action never tried, which only happens when the budget is
+    below the number of root actions, or for an action the safe filter removed).
 
     ``rollout_policy``: optional callable ``(states [n, S] int16, seats [n] int64) -> probs [n, 6]`` (rows summing
     to 1); when given, the searcher's rollout actions are drawn from the probabilities of the expanded leaf state
@@ -476,10 +556,17 @@ class UCTSearch:
     call, so a searcher built with the same seed and fed the same positions makes the same moves.
 
     ``opponent``: how the other player moves inside the search, in the tree and in the rollouts: ``random``
-    (uniform over the 6 actions, the paper's "we simulate all agents as random agents") or another agent of
+    (uniform over the 6 actions, the paper's "we simulate all agents as random agents"), another agent of
     :data:`pomrl.agents.OPPONENTS` (``static``, ``simple``, ``safe_random``; an ablation: the search then knows
-    its opponent). A stateful model (SimpleAgent) starts every simulation with a blank memory.
-    ``rollout_opponent``: a different model for the rollouts only (None: the same as ``opponent``).
+    its opponent) or ``learned`` (a small network, :mod:`pomrl.mcts.opponent_model`, whose flat float32 weights
+    ``opponent_weights`` the search reads at every call: updating that array in place updates the model). A
+    stateful model (SimpleAgent) starts every simulation with a blank memory. ``rollout_opponent``: a different
+    model for the rollouts only (None: the same as ``opponent``).
+
+    ``action_filter``: ``none`` (the paper) or ``safe``: the root expands and selects only the actions of
+    :func:`pomrl.agents.safe_random.safe_action_mask` (never empty), so the move is always one of them; below the
+    root the tree and the rollouts are unfiltered. ``max_rollouts``: the largest per-game budget
+    ``search(..., budgets=...)`` will be given (sizes the workspace once; None: ``rollouts``).
     """
 
     def __init__(
@@ -492,15 +579,29 @@ class UCTSearch:
         rollout_policy=None,
         opponent: str = "random",
         rollout_opponent: str | None = None,
+        action_filter: str = "none",
+        opponent_weights: np.ndarray | None = None,
+        max_rollouts: int | None = None,
     ):
         self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
+        self.max_rollouts = self.rollouts
+        if max_rollouts is not None:
+            self.max_rollouts = max(self.rollouts, check_params(max_rollouts, depth, c)[0])
         rollout_opponent = opponent if rollout_opponent is None else rollout_opponent
         for name, model in (("opponent", opponent), ("rollout_opponent", rollout_opponent)):
-            if model not in OPPONENTS:
-                raise ValueError(f"{name}: unknown opponent model {model!r}; expected one of {sorted(OPPONENTS)}")
+            if model not in OPPONENT_MODELS:
+                raise ValueError(f"{name}: unknown opponent model {model!r}; expected one of {sorted(OPPONENT_MODELS)}")
         self.opponent, self.rollout_opponent = opponent, rollout_opponent
-        self.opponent_kind = OPPONENTS[opponent]
-        self.rollout_opponent_kind = OPPONENTS[rollout_opponent]
+        self.opponent_kind = OPPONENT_MODELS[opponent]
+        self.rollout_opponent_kind = OPPONENT_MODELS[rollout_opponent]
+        self.hidden = DEFAULT_HIDDEN
+        self.opponent_weights = np.zeros(1, dtype=np.float32)
+        if LEARNED in (self.opponent_kind, self.rollout_opponent_kind):
+            self.opponent_weights, self.hidden = _check_weights(opponent_weights)
+        if action_filter not in ACTION_FILTERS:
+            raise ValueError(f"action_filter: expected one of {list(ACTION_FILTERS)}, got {action_filter!r}")
+        self.action_filter = action_filter
+        self._mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
         self.tie_mode = _tie_mode(tie_mode)
         if rollout_policy is not None and not callable(rollout_policy):
             raise ValueError(f"rollout_policy: expected a callable, got {type(rollout_policy).__name__}")
@@ -509,23 +610,31 @@ class UCTSearch:
         self.workspace: SearchWorkspace | None = None
         self.rngs = np.zeros((0, 1), dtype=np.uint64)
 
-    def _prepare(self, batch: int) -> SearchWorkspace:
+    def _prepare(self, batch: int, budget: int | None = None) -> SearchWorkspace:
         ws = self.workspace
-        if ws is None or not ws.fits(batch, self.rollouts, self.depth):
-            ws = self.workspace = SearchWorkspace(max(batch, ws.batch if ws else 0), self.rollouts, self.depth)
+        budget = self.max_rollouts if budget is None else max(budget, self.max_rollouts)
+        if ws is None or not ws.fits(batch, budget, self.depth, self.hidden):
+            size = max(batch, ws.batch if ws else 0)
+            ws = self.workspace = SearchWorkspace(size, max(budget, ws.budget if ws else 0), self.depth, self.hidden)
         if self.rngs.shape[0] < batch:
             fresh = make_rngs(self.seed, batch)
             fresh[: self.rngs.shape[0]] = self.rngs  # keep the streams already in use
             self.rngs = fresh
         return ws
 
+    def streams(self, batch: int) -> np.ndarray:
+        """The searcher's own streams of slots ``0..batch-1`` (uint64 ``[batch, 1]``, a view; grown if needed)."""
+        self._prepare(batch)
+        return self.rngs[:batch]
+
     def search(
-        self, states: np.ndarray, seats, rngs: np.ndarray | None = None
+        self, states: np.ndarray, seats, rngs: np.ndarray | None = None, budgets: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Search every game of the batch; see the class docstring.
 
         ``rngs`` (optional, uint64 ``[B, 1]``): draw from these streams (advanced in place) instead of the
         searcher's own, e.g. one stream per game so that a game's moves do not depend on the games before it.
+        ``budgets`` (optional, integers ``[B]`` >= 1): each game's number of iterations (default ``rollouts``).
         """
         states = np.ascontiguousarray(states)
         if states.ndim == 1:
@@ -533,7 +642,19 @@ class UCTSearch:
         seats = np.ascontiguousarray(np.atleast_1d(np.asarray(seats)), dtype=np.int64)
         _check_roots(states, seats)
         batch = states.shape[0]
-        ws = self._prepare(batch)
+        top = None
+        if budgets is not None:
+            budgets = np.asarray(budgets)
+            if budgets.shape != (batch,) or budgets.dtype.kind not in "iu" or (batch and budgets.min() < 1):
+                raise ValueError(f"budgets: expected integers >= 1 of shape [{batch}], got {budgets!r}")
+            top = int(budgets.max())
+        ws = self._prepare(batch, top)
+        if budgets is None:
+            ws.budgets[:batch] = self.rollouts
+        else:
+            ws.budgets[:batch] = budgets
+        if self.action_filter == "safe":
+            safe_action_mask_batch(states, seats, self._mem, ws.allowed[:batch])
         actions = np.zeros(batch, dtype=np.int64)
         visits = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
         values = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
@@ -545,7 +666,7 @@ class UCTSearch:
             search_batch(
                 states,
                 seats,
-                self.rollouts,
+                ws.budgets,
                 self.depth,
                 self.c,
                 self.tie_mode,
@@ -560,6 +681,9 @@ class UCTSearch:
                 self.opponent_kind,
                 self.rollout_opponent_kind,
                 ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_scr,
+                ws.allowed,
                 actions,
                 visits,
                 values,
@@ -572,7 +696,7 @@ class UCTSearch:
         batch = states.shape[0]
         reset_batch_trees(ws.children, ws.n_children, ws.visits, ws.value_sum, ws.n_nodes, batch)
         probs = np.zeros((batch, NUM_ACTIONS), dtype=np.float64)
-        for _ in range(self.rollouts):
+        for it in range(int(ws.budgets[:batch].max())):
             descend_batch(
                 states,
                 seats,
@@ -594,6 +718,11 @@ class UCTSearch:
                 ws.leaf_depth,
                 self.opponent_kind,
                 ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_scr,
+                ws.allowed,
+                ws.budgets,
+                it,
             )
             need = np.flatnonzero(ws.status[:batch] == LEAF)
             if need.size:
@@ -623,8 +752,20 @@ class UCTSearch:
                 probs,
                 self.rollout_opponent_kind,
                 ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_scr,
             )
         root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
+
+
+def _check_weights(weights) -> tuple[np.ndarray, int]:
+    """The learned model's flat float32 weights (kept, not copied) and their hidden size; ValueError otherwise."""
+    if not isinstance(weights, np.ndarray) or weights.dtype != np.float32 or weights.ndim != 1:
+        raise ValueError("opponent_weights: the learned opponent model needs its flat float32 weights (1-D array)")
+    hidden = (weights.shape[0] - NUM_ACTIONS) // (num_weights(1) - NUM_ACTIONS)
+    if hidden < 1 or num_weights(hidden) != weights.shape[0] or not weights.flags.c_contiguous:
+        raise ValueError(f"opponent_weights: {weights.shape[0]} values is not a contiguous layout of the model")
+    return weights, hidden
 
 
 def uct_search(
@@ -638,8 +779,12 @@ def uct_search(
     rollout_policy=None,
     opponent: str = "random",
     rollout_opponent: str | None = None,
+    action_filter: str = "none",
+    opponent_weights: np.ndarray | None = None,
 ) -> tuple[int, np.ndarray, np.ndarray]:
     """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
-    s = UCTSearch(rollouts, depth, c, tie_mode, seed, rollout_policy, opponent, rollout_opponent)
+    s = UCTSearch(
+        rollouts, depth, c, tie_mode, seed, rollout_policy, opponent, rollout_opponent, action_filter, opponent_weights
+    )
     a, v, q = s.search(np.asarray(state)[None], [seat])
     return int(a[0]), v[0], q[0]

@@ -1,0 +1,239 @@
+"""A learned opponent model for the search (``demo.opponent_model: learned``): a small MLP on the opponent's view.
+
+The search is compiled, so the model must run in numba: a one-hidden-layer MLP whose weights are one flat
+``float32`` numpy array (layout below), evaluated by :func:`learned_act` inside the tree and the rollouts, and
+trained in torch (:mod:`pomrl.mcts.opponent_learner`) on the opponent's real moves (the env's
+``opponent_action`` key) in the demonstrator worker. This module is the compiled half and imports no torch.
+The model starts uniform (output layer zero), i.e. exactly the paper's random opponent, and drifts towards the
+opponent it watches.
+
+**Features** (:func:`opp_features`, sparse: a list of active indices and their values), egocentric around the
+modelled player ``seat`` (the opponent; "the other" is the searcher), on a 7x7 window (radius 3, row-major,
+``i = (dr + 3) * 7 + (dc + 3)``):
+
+- ``i * 9 + cat``, one per window cell, ``cat``: 0 passage (or the player itself), 1 rigid or off the board,
+  2 wood, 3 flames, 4 a power-up, 5 the other player, 6 / 7 / 8 a bomb with life <= 3 / 4..6 / >= 7 (a bomb under
+  the player counts as its cell's category; under the other player the player wins);
+- ``441 + i``: the cell lies in some bomb's blast (rays on the current board,
+  :func:`pomrl.agents.safe_random.blast_cover`);
+- ``490 + k``, scalars: the player's ammo > 0, its blast strength / 10, can-kick, and the other player's row and
+  column offset / 7 (0 when it is dead).
+
+So ``NUM_FEATURES = 495``, at most ``MAX_ACTIVE = 103`` active. **Network**: ``h = relu(x W1 + b1)``, ``logits =
+h W2^T + b2`` (``W1 [F, H]``, ``W2 [6, H]``); actions drawn from ``softmax(logits)``. **Flat layout** of
+``weights`` (float32): ``W1`` row-major ``[F, H]``, ``b1 [H]``, ``W2`` row-major ``[6, H]``, ``b2 [6]``; length
+``H * (F + 7) + 6``, from which the compiled code reads ``H``.
+
+Cost: one action = one feature pass (49 cells, the bombs' blasts) plus ``~(active + 6) * H`` multiply-adds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..agents.safe_random import blast_cover
+from ..sim.constants import (
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_KICK,
+    A_ROW,
+    AGENT0,
+    AGENT_FIELDS,
+    B_BLAST,
+    B_COL,
+    B_LIFE,
+    B_ROW,
+    BOMB,
+    BOMB_FIELDS,
+    EXTRA_BOMB,
+    FLAMES,
+    KICK,
+    NCELLS,
+    NUM_ACTIONS,
+    OFF_AGENTS,
+    OFF_BOARD,
+    OFF_BOMBS,
+    OFF_NBOMBS,
+    RIGID,
+    WOOD,
+    N,
+)
+from ..sim.rng import uniform
+
+RADIUS = 3
+SIDE = 2 * RADIUS + 1
+WINDOW = SIDE * SIDE
+CATEGORIES = 9
+OFF_THREAT = WINDOW * CATEGORIES
+OFF_SCALARS = OFF_THREAT + WINDOW
+NUM_SCALARS = 5
+NUM_FEATURES = OFF_SCALARS + NUM_SCALARS
+MAX_ACTIVE = WINDOW + WINDOW + NUM_SCALARS
+DEFAULT_HIDDEN = 32
+#: scratch per game (float64): indices [0, MAX_ACTIVE), values [MAX_ACTIVE, 2 MAX_ACTIVE), logits (6), hidden (H)
+OFF_LOGITS = 2 * MAX_ACTIVE
+OFF_HIDDEN = OFF_LOGITS + NUM_ACTIONS
+
+_ONE = np.uint64(1)
+
+
+def num_weights(hidden: int) -> int:
+    """Length of the flat weight array for ``hidden`` units."""
+    return hidden * (NUM_FEATURES + 7) + NUM_ACTIONS
+
+
+def scratch_size(hidden: int) -> int:
+    """Length of one game's float64 scratch row for :func:`learned_act`."""
+    return OFF_HIDDEN + hidden
+
+
+@njit(cache=True)
+def _bomb_category(life):
+    if life <= 3:
+        return 6
+    if life <= 6:
+        return 7
+    return 8
+
+
+@njit(cache=True)
+def opp_features(s, seat, idx, val):
+    """The active features of player ``seat``'s view (module docstring): writes indices into ``idx`` and values
+    into ``val`` (any numeric arrays of >= MAX_ACTIVE slots); returns their number."""
+    ao = OFF_AGENTS + seat * AGENT_FIELDS
+    oo = OFF_AGENTS + (1 - seat) * AGENT_FIELDS
+    r0 = s[ao + A_ROW]
+    c0 = s[ao + A_COL]
+    other = AGENT0 + 1 - seat
+    board = s[OFF_BOARD : OFF_BOARD + NCELLS]
+    nb = s[OFF_NBOMBS]
+    threat = np.uint64(0)
+    for k in range(nb):
+        bo = OFF_BOMBS + k * BOMB_FIELDS
+        threat |= blast_cover(board, s[bo + B_ROW] * N + s[bo + B_COL], s[bo + B_BLAST])
+    n = 0
+    for dr in range(-RADIUS, RADIUS + 1):
+        for dc in range(-RADIUS, RADIUS + 1):
+            i = (dr + RADIUS) * SIDE + dc + RADIUS
+            r = r0 + dr
+            c = c0 + dc
+            if r < 0 or r >= N or c < 0 or c >= N:
+                cat = 1
+            else:
+                q = r * N + c
+                v = board[q]
+                cat = 0
+                if v == RIGID:
+                    cat = 1
+                elif v == WOOD:
+                    cat = 2
+                elif v == FLAMES:
+                    cat = 3
+                elif EXTRA_BOMB <= v <= KICK:
+                    cat = 4
+                elif v == other:
+                    cat = 5
+                if v == BOMB or (dr == 0 and dc == 0):
+                    for k in range(nb):
+                        bo = OFF_BOMBS + k * BOMB_FIELDS
+                        if s[bo + B_ROW] == r and s[bo + B_COL] == c:
+                            cat = _bomb_category(s[bo + B_LIFE])
+                if (threat >> np.uint64(q)) & _ONE:
+                    idx[n] = OFF_THREAT + i
+                    val[n] = 1.0
+                    n += 1
+            idx[n] = i * CATEGORIES + cat
+            val[n] = 1.0
+            n += 1
+    if s[ao + A_AMMO] > 0:
+        idx[n] = OFF_SCALARS
+        val[n] = 1.0
+        n += 1
+    idx[n] = OFF_SCALARS + 1
+    val[n] = min(s[ao + A_BLAST], 10) / 10.0
+    n += 1
+    if s[ao + A_KICK] != 0:
+        idx[n] = OFF_SCALARS + 2
+        val[n] = 1.0
+        n += 1
+    if s[oo + A_ALIVE] != 0:
+        idx[n] = OFF_SCALARS + 3
+        val[n] = (s[oo + A_ROW] - r0) / 7.0
+        n += 1
+        idx[n] = OFF_SCALARS + 4
+        val[n] = (s[oo + A_COL] - c0) / 7.0
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def opp_features_dense_batch(states, seats, out):
+    """Dense features ``out [B, NUM_FEATURES]`` (float32, zeroed here) of player ``seats[b]`` in ``states[b]``."""
+    idx = np.empty(MAX_ACTIVE, dtype=np.int64)
+    val = np.empty(MAX_ACTIVE, dtype=np.float64)
+    for b in range(states.shape[0]):
+        for f in range(out.shape[1]):
+            out[b, f] = 0.0
+        n = opp_features(states[b], seats[b], idx, val)
+        for i in range(n):
+            out[b, idx[i]] += val[i]
+
+
+@njit(cache=True)
+def learned_logits(s, seat, w, scr):
+    """The model's logits for player ``seat`` in ``s`` into ``scr[OFF_LOGITS : OFF_LOGITS + 6]`` (flat weights
+    ``w``, float64 scratch row ``scr`` of :func:`scratch_size` slots)."""
+    hidden = (w.shape[0] - NUM_ACTIONS) // (NUM_FEATURES + 7)
+    n = opp_features(s, seat, scr[:MAX_ACTIVE], scr[MAX_ACTIVE:OFF_LOGITS])
+    ob1 = NUM_FEATURES * hidden
+    for j in range(hidden):
+        scr[OFF_HIDDEN + j] = w[ob1 + j]
+    for i in range(n):
+        row = int(scr[i]) * hidden
+        v = scr[MAX_ACTIVE + i]
+        for j in range(hidden):
+            scr[OFF_HIDDEN + j] += v * w[row + j]
+    ow2 = ob1 + hidden
+    ob2 = ow2 + NUM_ACTIONS * hidden
+    for o in range(NUM_ACTIONS):
+        acc = float(w[ob2 + o])
+        for j in range(hidden):
+            h = scr[OFF_HIDDEN + j]
+            if h > 0.0:
+                acc += h * w[ow2 + o * hidden + j]
+        scr[OFF_LOGITS + o] = acc
+
+
+@njit(cache=True)
+def learned_act(s, seat, w, scr, rng):
+    """An action of player ``seat`` drawn from the model's softmax (one ``uniform`` from ``rng``)."""
+    learned_logits(s, seat, w, scr)
+    m = scr[OFF_LOGITS]
+    for o in range(1, NUM_ACTIONS):
+        m = max(m, scr[OFF_LOGITS + o])
+    tot = 0.0
+    for o in range(NUM_ACTIONS):
+        e = math.exp(scr[OFF_LOGITS + o] - m)
+        scr[OFF_LOGITS + o] = e
+        tot += e
+    u = uniform(rng) * tot
+    acc = 0.0
+    for o in range(NUM_ACTIONS - 1):
+        acc += scr[OFF_LOGITS + o]
+        if u < acc:
+            return o
+    return NUM_ACTIONS - 1
+
+
+@njit(cache=True)
+def learned_logits_batch(states, seats, w, scr, out):
+    """:func:`learned_logits` for every game into ``out [B, 6]`` (``scr``: one scratch row)."""
+    for b in range(states.shape[0]):
+        learned_logits(states[b], seats[b], w, scr)
+        for o in range(NUM_ACTIONS):
+            out[b, o] = scr[OFF_LOGITS + o]
