@@ -86,13 +86,16 @@ def _obs_td():
 
 def test_episode_window_and_csv_append(tmp_path):
     w = EpisodeWindow(3)
-    w.add(np.array([[1.0, 1, 0, 10], [-1.0, -1, 1, 20]]))
-    w.add(np.array([[-1.0, 0, 0, 800], [-1.0, -1, 1, 30]]))  # the first record drops out of the window
+    assert np.isnan(w.stats()["kill_rate"]) and w.stats()["episodes"] == 0
+    # (reward, outcome, suicide, length, kill, discounted return)
+    w.add(np.array([[1.0, 1, 0, 10, 1, 0.9], [-1.0, -1, 1, 20, 0, -0.8]]))
+    w.add(np.array([[-1.0, 0, 0, 800, 1, -0.5], [-1.0, -1, 1, 30, 0, -0.7]]))  # the first drops out of the window
     s = w.stats()
     assert s["episodes"] == 4
     assert s["reward_mean"] == pytest.approx(-1.0)
     assert (s["win_rate"], s["loss_rate"], s["tie_rate"]) == (0.0, pytest.approx(2 / 3), pytest.approx(1 / 3))
     assert s["suicide_rate"] == pytest.approx(2 / 3) and s["episode_len"] == pytest.approx(850 / 3)
+    assert s["kill_rate"] == pytest.approx(1 / 3) and s["discounted_return"] == pytest.approx(-2.0 / 3)
     path = tmp_path / "metrics.csv"
     out = CSVWriter(path)
     out.write({"frames": 10, "train/reward_mean": 0.5})

@@ -207,7 +207,9 @@ def test_demo_update_adds_imitation_and_flag_drops_a3c_terms():
     assert total.item() == pytest.approx(expected, rel=1e-5)
     only_pi = make_a3c_losses(model, {"a3c_loss_on_demo": False})
     total2, logs2 = a3c_loss(only_pi, batch, is_demo=True)
-    assert set(logs2) == {"imitation", "imitation_agreement"}
+    assert set(logs2) == {"imitation", "imitation_agreement", "policy_bomb_prob"}
+    probs = torch.softmax(model.get_policy_operator()(batch.copy())["logits"], -1)
+    assert logs2["policy_bomb_prob"] == pytest.approx(probs[..., 5].mean().item(), rel=1e-5)
     assert total2.item() == pytest.approx(logs["imitation"], rel=1e-5)
     # imitation alone pushes the policy towards the planner's actions
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)

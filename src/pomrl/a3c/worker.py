@@ -35,11 +35,13 @@ from torch import nn
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 
 from ..models import ActingPolicy, make_actor_critic
-from ..objectives import a3c_loss, make_a3c_losses
+from ..objectives import a3c_loss, loss_options, make_a3c_losses
+from ..sim.constants import BOMB_ACTION
 from .shared import SharedCounters, push_gradients
 
 STEP_KEYS = ["observation", "action"]
 NEXT_KEYS = ["observation", "reward", "done", "terminated", "truncated", "episode_reward", "outcome", "suicide"]
+NEXT_KEYS += ["kill"]
 
 
 @dataclass
@@ -89,25 +91,38 @@ def collect_window(
 
 
 class EpisodeTracker:
-    """Per-game step counters; turns a window's done steps into (reward, outcome, suicide, length) records."""
+    """Per-game step counters and discounted returns; turns a window's done steps into the records of
+    :data:`pomrl.a3c.metrics.EPISODE_FIELDS` (reward, outcome, suicide, length, kill, discounted return
+    ``sum_t gamma^t r_t`` from the episode's first step; an env without ``kill`` counts none)."""
 
-    def __init__(self, num_envs: int) -> None:
+    def __init__(self, num_envs: int, gamma: float = 1.0) -> None:
         self.length = np.zeros(num_envs, dtype=np.int64)
+        self.gamma = float(gamma)
+        self.discount = np.ones(num_envs)  # gamma^t of each game's next step
+        self.ret = np.zeros(num_envs)  # discounted return so far
 
     def records(self, batch: TensorDictBase) -> np.ndarray:
         done = batch.get(("next", "done")).reshape(batch.shape).numpy()
         reward = batch.get(("next", "episode_reward")).reshape(batch.shape).numpy()
         outcome = batch.get(("next", "outcome")).reshape(batch.shape).numpy()
         suicide = batch.get(("next", "suicide")).reshape(batch.shape).numpy()
+        step_reward = batch.get(("next", "reward")).reshape(batch.shape).numpy()
+        kill = batch.get(("next", "kill"), None)
+        kill = np.zeros(batch.shape, bool) if kill is None else kill.reshape(batch.shape).numpy()
         out = []
         for t in range(batch.shape[1]):
             self.length += 1
+            self.ret += self.discount * step_reward[:, t]
+            self.discount *= self.gamma
             ended = done[:, t]
             if ended.any():
                 for b in np.flatnonzero(ended):
-                    out.append((reward[b, t], outcome[b, t], float(suicide[b, t]), self.length[b]))
+                    rec = (reward[b, t], outcome[b, t], float(suicide[b, t]), self.length[b], float(kill[b, t]))
+                    out.append((*rec, self.ret[b]))
                 self.length[ended] = 0
-        return np.array(out, dtype=np.float64).reshape(-1, 4)
+                self.ret[ended] = 0.0
+                self.discount[ended] = 1.0
+        return np.array(out, dtype=np.float64).reshape(-1, 6)
 
 
 def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch: int):
@@ -158,7 +173,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action")
     replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
     keys = root_keys + [("next", k) for k in next_keys]
-    episodes = EpisodeTracker(num_envs)
+    episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
     use_collector = algo.get("rollout", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
@@ -193,6 +208,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
             records = episodes.records(batch)
             frames = counters.add(batch.numel(), len(records))
             logs["cpu_s"] = time.process_time()
+            logs["bombs"] = int((batch.get("action") == BOMB_ACTION).sum())  # the behaviour actions
             queue.put(("update", spec.rank, (spec.is_demo, batch.numel(), logs, records)))
             if total_frames > 0 and frames >= total_frames:
                 break

@@ -35,7 +35,7 @@ def _raw_loop(B: int, actions: np.ndarray) -> float:
         reset_games_nb(
             mask, g.start_mode, g.learner_seat, g.states, g.seats, g.board_rngs, g.seat_rngs, g.opp_mems,
             g.trackers, g.ep_return, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
-            out.outcome, out.suicide,
+            out.outcome, out.suicide, out.kill,
         )  # fmt: skip
 
     reset(ones)
@@ -44,7 +44,7 @@ def _raw_loop(B: int, actions: np.ndarray) -> float:
         step_games_nb(
             actions[t], g.opp_kind, g.tie_mode, g.states, g.scratch, g.seats, g.opp_mems, g.opp_rngs, g.trackers,
             g.ep_return, g.ws, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
-            out.outcome, out.suicide,
+            out.outcome, out.suicide, out.kill,
         )  # fmt: skip
         d = out.done[:, 0]
         if d.any():

@@ -111,6 +111,7 @@ def new_outputs(B: int) -> SimpleNamespace:
         ep_reward=np.empty((B, 1), dtype=np.float32),
         outcome=np.empty((B, 1), dtype=np.int64),
         suicide=np.empty((B, 1), dtype=np.bool_),
+        kill=np.empty((B, 1), dtype=np.bool_),
     )
 
 
@@ -146,6 +147,7 @@ def reset_games_nb(
     ep_reward_out,
     outcome_out,
     suicide_out,
+    kill_out,
 ):
     """Regenerate the games with ``reset_mask[b]``; write the outputs of every game (reset or not)."""
     for b in range(states.shape[0]):
@@ -164,22 +166,24 @@ def reset_games_nb(
         ep_reward_out[b, 0] = 0.0
         outcome_out[b, 0] = 0
         suicide_out[b, 0] = False
+        kill_out[b, 0] = False
 
 
 @njit(cache=True)
-def _is_suicide(prev, a0, a1, seat, cf, ws):
-    """The learner (``seat``) died in the step from ``prev``: would it also have died without the enemy's bombs?
+def dies_without_bombs_of(prev, a0, a1, owner, victim, cf, ws):
+    """Replay the step from ``prev`` with the same actions after deleting ``owner``'s bombs (standing flames are
+    kept; ``cf``: a scratch state, ``ws``: a sim workspace): True when ``victim`` still dies in it.
 
-    Replays the step from ``prev`` with the same actions after deleting the enemy's bombs (standing flames are
-    kept): True when the learner still dies, i.e. it was killed by its own bombs or walked into standing flames.
+    The one rule behind ``suicide`` (``owner`` = the enemy, ``victim`` = the learner: the learner died and still
+    dies without the enemy's bombs, i.e. by its own bombs or standing flames) and ``kill`` (``owner`` = the
+    learner, ``victim`` = the enemy: the enemy died and would have survived without the learner's bombs).
     """
     for i in range(STATE_SIZE):
         cf[i] = prev[i]
-    e = 1 - seat
     w = 0
     for k in range(prev[OFF_NBOMBS]):
         bo = OFF_BOMBS + k * BOMB_FIELDS
-        if prev[bo + B_OWNER] == e:
+        if prev[bo + B_OWNER] == owner:
             c = prev[bo + B_ROW] * N + prev[bo + B_COL]
             if cf[OFF_BOARD + c] == BOMB:
                 cf[OFF_BOARD + c] = PASSAGE
@@ -190,10 +194,21 @@ def _is_suicide(prev, a0, a1, seat, cf, ws):
         w += 1
     cf[OFF_NBOMBS] = w
     step_ws(cf, a0, a1, ws)
-    return cf[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] == 0
+    return cf[OFF_AGENTS + victim * AGENT_FIELDS + A_ALIVE] == 0
 
 
-is_suicide = _is_suicide  # public name (pomrl.evaluate counts suicides with the same rule as the env)
+@njit(cache=True)
+def is_suicide(prev, a0, a1, seat, cf, ws):
+    """``seat`` died in the step from ``prev``: would it also have died without the enemy's bombs? (its own bombs
+    or standing flames killed it). Used by the env and by :mod:`pomrl.evaluate`."""
+    return dies_without_bombs_of(prev, a0, a1, 1 - seat, seat, cf, ws)
+
+
+@njit(cache=True)
+def is_kill(prev, a0, a1, seat, cf, ws):
+    """The enemy of ``seat`` died in the step from ``prev``: would it have survived without ``seat``'s bombs?
+    (``seat``'s bombs killed it, alone or with help). Used by the env and by :mod:`pomrl.evaluate`."""
+    return not dies_without_bombs_of(prev, a0, a1, seat, 1 - seat, cf, ws)
 
 
 @njit(cache=True)
@@ -218,6 +233,7 @@ def step_games_nb(
     ep_reward_out,
     outcome_out,
     suicide_out,
+    kill_out,
 ):
     """One step of every game: the learner plays ``actions[b]`` from its seat, the opponent (kind ``opp_kind``)
     acts from the other seat on the same state; then sim step, learner reward, tracker update, features.
@@ -233,6 +249,7 @@ def step_games_nb(
         ep_reward_out[b, 0] = 0.0
         outcome_out[b, 0] = 0
         suicide_out[b, 0] = False
+        kill_out[b, 0] = False
         if is_done(s):
             done_out[b, 0] = True
             _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
@@ -259,7 +276,9 @@ def step_games_nb(
             en = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
             outcome_out[b, 0] = 1 if (me and not en) else (-1 if (en and not me) else 0)
             if not me:
-                suicide_out[b, 0] = _is_suicide(prev, a0, a1, seat, cf, ws)
+                suicide_out[b, 0] = is_suicide(prev, a0, a1, seat, cf, ws)
+            if not en:
+                kill_out[b, 0] = is_kill(prev, a0, a1, seat, cf, ws)
 
 
 def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNamespace:
@@ -287,6 +306,7 @@ def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNam
         out.ep_reward,
         out.outcome,
         out.suicide,
+        out.kill,
     )
     return out
 
@@ -315,5 +335,6 @@ def step_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
         out.ep_reward,
         out.outcome,
         out.suicide,
+        out.kill,
     )
     return out

@@ -34,7 +34,7 @@ class MiniPommermanGymEnv(gymnasium.Env):
 
     Observation: ``Box(0, 1, (28, 8, 8), float32)``, the planes of :mod:`pomrl.features` for the learner's seat.
     Action: ``Discrete(6)``. ``info`` holds ``action_mask`` (bool [6]), ``seat`` and ``state`` (the int16 game
-    state); on the last step also ``outcome`` (+1/-1/0), ``suicide`` and ``episode_reward``. Every game end is
+    state); on the last step also ``outcome`` (+1/-1/0), ``suicide``, ``kill`` and ``episode_reward``. Every game end is
     ``terminated``; ``truncated`` is always False (see docs/env.md).
     """
 
@@ -63,6 +63,7 @@ class MiniPommermanGymEnv(gymnasium.Env):
         if final:
             info["outcome"] = int(out.outcome[0, 0])
             info["suicide"] = bool(out.suicide[0, 0])
+            info["kill"] = bool(out.kill[0, 0])
             info["episode_reward"] = float(out.ep_reward[0, 0])
         return info
 

@@ -16,7 +16,7 @@ from ..sim.constants import NUM_ACTIONS, STATE_SIZE, N
 from .games import make_games, reset_games, seed_games, step_games
 from .render import render_ansi, render_rgb
 
-OBS_KEYS = ("observation", "state", "seat", "action_mask", "episode_reward", "outcome", "suicide")
+OBS_KEYS = ("observation", "state", "seat", "action_mask", "episode_reward", "outcome", "suicide", "kill")
 
 
 class MiniPommermanEnv(EnvBase):
@@ -45,8 +45,9 @@ class MiniPommermanEnv(EnvBase):
 
     Every game end is ``terminated=True`` (a death or the 800-step limit, whose -1 reward is final);
     ``truncated`` is always False. ``episode_reward`` (the learner's return), ``outcome`` (+1 win, -1 loss, 0 tie)
-    and ``suicide`` (the learner died and would also have died without the opponent's bombs, see docs/env.md)
-    are written on the step that ends an episode and are 0 elsewhere. Partial resets follow torchrl's
+    ``suicide`` (the learner died and would also have died without the opponent's bombs, see docs/env.md) and
+    ``kill`` (the opponent died and would have survived without the learner's bombs) are written on the step
+    that ends an episode and are 0 elsewhere. Partial resets follow torchrl's
     ``"_reset"`` mask; a game that is over and not reset stays as it is.
 
     Specs:
@@ -61,6 +62,7 @@ class MiniPommermanEnv(EnvBase):
         full_observation_spec  episode_reward  UnboundedContinuous  (4, 1) torch.float32
         full_observation_spec  outcome         BoundedDiscrete      (4, 1) torch.int64
         full_observation_spec  suicide         Categorical          (4, 1) torch.bool
+        full_observation_spec  kill            Categorical          (4, 1) torch.bool
         full_reward_spec       reward          UnboundedContinuous  (4, 1) torch.float32
         full_done_spec         done            Categorical          (4, 1) torch.bool
         full_done_spec         terminated      Categorical          (4, 1) torch.bool
@@ -78,7 +80,7 @@ class MiniPommermanEnv(EnvBase):
         >>> td["next", "observation"].shape, td["next", "observation"].dtype
         (torch.Size([4, 10, 28, 8, 8]), torch.float32)
         >>> sorted(td["next"].keys())  # doctest: +NORMALIZE_WHITESPACE
-        ['action_mask', 'done', 'episode_reward', 'observation', 'outcome', 'reward', 'seat', 'state',
+        ['action_mask', 'done', 'episode_reward', 'kill', 'observation', 'outcome', 'reward', 'seat', 'state',
          'suicide', 'terminated', 'truncated']
         >>> print(env.render(mode="ansi").splitlines()[0])  # doctest: +SKIP
         . + # . . . # .
@@ -118,6 +120,7 @@ class MiniPommermanEnv(EnvBase):
             episode_reward=Unbounded(shape=(B, 1), dtype=torch.float32, device=dev),
             outcome=Bounded(-1, 1, shape=(B, 1), dtype=torch.int64, device=dev),
             suicide=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
+            kill=Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev),
             shape=(B,),
             device=dev,
         )
@@ -165,6 +168,7 @@ class MiniPommermanEnv(EnvBase):
             "episode_reward": torch.from_numpy(out.ep_reward),
             "outcome": torch.from_numpy(out.outcome),
             "suicide": torch.from_numpy(out.suicide),
+            "kill": torch.from_numpy(out.kill),
             "done": done,
             "terminated": done.clone(),
             "truncated": torch.zeros_like(done),

@@ -127,6 +127,14 @@ def next_state_values(losses: A3CLosses, batch: TensorDictBase, values: torch.Te
     return next_values.detach()
 
 
+def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
+    """The policy's mean probability of Bomb (action 5) on the window's states, from the trunk's ``hidden`` of
+    the loss pass (no gradient; logged as ``demo/policy_bomb_prob``)."""
+    actor = losses.imitation.actor_network
+    with torch.no_grad():
+        return actor.get_dist(batch.select(*actor.in_keys)).probs[..., 5].mean().item()
+
+
 def a3c_loss(
     losses: A3CLosses,
     batch: TensorDictBase,
@@ -182,6 +190,7 @@ def a3c_loss(
         logs.update(imitation=out["loss_imitation"].item(), imitation_agreement=out["imitation_agreement"].item())
         if losses.imitation.target != "action":
             logs["imitation_target_entropy"] = out["imitation_target_entropy"].item()
+        logs["policy_bomb_prob"] = policy_bomb_prob(losses, batch)
     if replay is not None:
         out = losses.replay(replay)
         term = replay_weight * out["loss_imitation"]
