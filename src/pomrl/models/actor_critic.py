@@ -5,8 +5,8 @@ Shared trunk: 4 conv layers (32 filters, 3x3, stride 1, padding 1) on the env's 
 over the 6 actions (``logits`` -> ``action``) and a linear state value (``state_value``). ``torchrl.modules.ConvNet``
 squashes any leading batch dims (``[B]``, ``[B, T]``), so the same modules serve acting and the losses.
 
-Keys: trunk ``observation -> hidden``; policy head ``hidden (+ action_mask) -> logits, action``; value head
-``hidden -> state_value``.
+Keys: trunk ``observation -> hidden``; policy head ``hidden (+ action_mask) (+ safe_mask) -> logits, action``;
+value head ``hidden -> state_value``.
 """
 
 from __future__ import annotations
@@ -37,8 +37,10 @@ MODEL_DEFAULTS = {
     "activation": "relu",
     "masked_actions": False,
     "compute_dtype": "auto",
+    "action_filter": "none",
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
+ACTION_FILTERS = ("none", "safe")
 
 
 #: CPU flags (``/proc/cpuinfo``) of native bf16 arithmetic; without them oneDNN emulates bf16 on AVX512, which
@@ -90,7 +92,30 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     opts["masked_actions"] = bool(opts["masked_actions"])
     if opts["compute_dtype"] not in COMPUTE_DTYPES:
         raise ValueError(f"model.compute_dtype must be one of {list(COMPUTE_DTYPES)}, got {opts['compute_dtype']!r}")
+    if opts["action_filter"] not in ACTION_FILTERS:
+        raise ValueError(f"model.action_filter must be one of {list(ACTION_FILTERS)}, got {opts['action_filter']!r}")
     return opts
+
+
+def policy_mask(safe_mask: torch.Tensor, action_mask: torch.Tensor | None = None) -> torch.Tensor:
+    """The actions the filtered policy may take: ``safe_mask & action_mask`` (``safe_mask`` alone without an
+    ``action_mask``); a row where the two share no action keeps ``safe_mask`` (the filter's guarantee wins). Both
+    masks always hold an action (Stop is never masked by ``action_mask``; ``safe_mask`` is never empty), and a safe
+    action that ``action_mask`` calls pointless (a move into a wall) has the same outcome as Stop, so the fallback
+    is a guard that real states do not reach."""
+    if action_mask is None:
+        return safe_mask
+    both = safe_mask & action_mask
+    return torch.where(both.any(-1, keepdim=True), both, safe_mask)
+
+
+class SafeMaskedCategorical(MaskedCategorical):
+    """torchrl's ``MaskedCategorical`` on :func:`policy_mask` of two masks (``mask`` = the env's ``safe_mask``,
+    ``action_mask`` = the env's ``action_mask``): ``MaskedCategorical`` takes a single mask, and the two options
+    (``model.action_filter: safe``, ``model.masked_actions``) are independent, so this merges them."""
+
+    def __init__(self, logits: torch.Tensor, mask: torch.Tensor, action_mask: torch.Tensor | None = None) -> None:
+        super().__init__(logits=logits, mask=policy_mask(mask, action_mask))
 
 
 class ChannelsLast(nn.Module):
@@ -124,7 +149,10 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     ``cfg`` holds the model options (``conf/model/paper.yaml``: channels, conv_layers, kernel_size, hidden,
     activation, masked_actions); None gives the paper's network. The policy samples by default
     (``InteractionType.RANDOM``); under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` it acts greedily.
-    With ``masked_actions`` the policy is a ``MaskedCategorical`` reading the env's ``action_mask``.
+    With ``masked_actions`` the policy is a ``MaskedCategorical`` reading the env's ``action_mask``; with
+    ``action_filter: safe`` it reads the env's ``safe_mask`` too (:class:`SafeMaskedCategorical`, the actions
+    :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal, combined with ``action_mask`` when
+    ``masked_actions`` is on).
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
     parameters are float32 either way, so checkpoints move freely between the two.
 
@@ -145,9 +173,13 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     trunk = Trunk(layers, resolve_compute_dtype(opts["compute_dtype"]))
     common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
     logits = TensorDictModule(nn.Linear(opts["hidden"], NUM_ACTIONS), in_keys=["hidden"], out_keys=["logits"])
-    if opts["masked_actions"]:
-        dist_keys: Any = {"logits": "logits", "mask": "action_mask"}
-        dist_class: Any = MaskedCategorical
+    if opts["action_filter"] == "safe":
+        dist_keys: Any = {"logits": "logits", "mask": "safe_mask"}
+        if opts["masked_actions"]:
+            dist_keys["action_mask"] = "action_mask"
+        dist_class: Any = SafeMaskedCategorical
+    elif opts["masked_actions"]:
+        dist_keys, dist_class = {"logits": "logits", "mask": "action_mask"}, MaskedCategorical
     else:
         dist_keys, dist_class = ["logits"], torch.distributions.Categorical
     policy_head = ProbabilisticActor(
@@ -170,20 +202,24 @@ class ActingPolicy(TensorDictModuleBase):
     Equivalent to ``model.get_policy_operator()`` for acting (samples from the softmax; greedy under
     ``set_exploration_type(DETERMINISTIC)`` or ``MODE``), minus the TensorDict bookkeeping of the intermediate
     ``hidden`` / ``logits`` entries, which costs about as much as the network's forward at 16 games per worker
-    (measured in docs/training.md).
+    (measured in docs/training.md). ``masked`` / ``safe``: the model's ``masked_actions`` / ``action_filter ==
+    "safe"`` (the same masks as the distribution, :func:`policy_mask`).
     """
 
-    def __init__(self, model: ActorValueOperator, masked: bool = False) -> None:
+    def __init__(self, model: ActorValueOperator, masked: bool = False, safe: bool = False) -> None:
         super().__init__()
         self.trunk = model.module[0].module
         self.head = model.get_policy_head().module[0].module
-        self.masked = masked
-        self.in_keys = ["observation"] + (["action_mask"] if masked else [])
+        self.masked, self.safe = masked, safe
+        self.in_keys = ["observation"] + (["action_mask"] if masked else []) + (["safe_mask"] if safe else [])
         self.out_keys = ["action"]
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         logits = self.head(self.trunk(td.get("observation")))
-        if self.masked:
+        if self.safe:
+            mask = policy_mask(td.get("safe_mask"), td.get("action_mask") if self.masked else None)
+            logits = logits.masked_fill(~mask, float("-inf"))
+        elif self.masked:
             logits = logits.masked_fill(~td.get("action_mask"), float("-inf"))
         if interaction_type() in (InteractionType.DETERMINISTIC, InteractionType.MODE):
             action = logits.argmax(-1)
