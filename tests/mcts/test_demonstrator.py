@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
@@ -15,7 +15,7 @@ from pomrl.mcts.demonstrator import exact_trackers, make_network_rollout_policy
 from pomrl.sim.constants import A_AMMO, A_BLAST, AGENT_FIELDS, OFF_AGENTS, STATE_SIZE
 from pomrl.sim.core import new_state, step
 from pomrl.sim.generate import reset
-from pomrl.sim.rng import make_rng
+from pomrl.sim.rng import make_rng, make_rngs
 
 
 def _states(n: int, seed: int = 0, steps: int = 6) -> np.ndarray:
@@ -156,3 +156,87 @@ def test_opponent_model_reaches_the_search():
     assert d.search.opponent == "static" and d.search.rollout_opponent == "static"
     with _pytest.raises(ValueError, match="opponent"):
         UCTDemonstrator(rollouts=10, opponent="nobody")
+
+
+class ConstantActor(TensorDictModuleBase):
+    """An actor that always plays ``action`` (to tell its moves from the planner's)."""
+
+    def __init__(self, action: int):
+        super().__init__()
+        self.a = action
+        self.in_keys, self.out_keys = ["seat"], ["action"]
+
+    def forward(self, td):
+        td.set("action", torch.full_like(td.get("seat"), self.a))
+        return td
+
+
+def _mixed_td():
+    """Four games for seat 0: dangerous, quiet, dangerous, quiet (boards of test_danger.py)."""
+    from test_danger import board
+
+    states = np.stack([board(enemy=(3, 4)), board(), board(bombs=[(3, 6, 9, 3)]), board(flames=[(3, 5)])])
+    td = TensorDict({"state": torch.from_numpy(states), "seat": torch.zeros(4, dtype=torch.int64)}, batch_size=[4])
+    return td, np.array([True, False, True, False])
+
+
+def test_trigger_danger_plans_only_on_dangerous_games():
+    td, danger = _mixed_td()
+    demo = UCTDemonstrator(rollouts=30, seed=7, actor=ConstantActor(4), trigger="danger")
+    out = demo(td.clone())
+    assert out["planner_step"].numpy().tolist() == danger.tolist()
+    assert torch.all(out["action"][~out["planner_step"]] == 4)  # the actor's moves on quiet games
+    assert torch.equal(out["expert_action"], out["action"]) and torch.all(out["actor_action"] == 4)
+    idx = np.flatnonzero(danger)  # the planner's moves on dangerous games, each from its own stream
+    a, visits, values = UCTSearch(30, seed=7).search(td["state"].numpy()[idx], np.zeros(2), rngs=make_rngs(7, 4)[idx])
+    assert np.array_equal(out["action"].numpy()[idx], a) and np.array_equal(out["mcts_visits"].numpy()[idx], visits)
+    assert out["mcts_rollouts"].tolist() == [30, 0, 30, 0] and torch.all(out["mcts_visits"][~danger] == 0)
+    with pytest.raises(ValueError, match="actor"):
+        UCTDemonstrator(rollouts=10, trigger="danger")
+    with pytest.raises(ValueError, match="trigger"):
+        UCTDemonstrator(rollouts=10, trigger="sometimes")
+
+
+def test_adaptive_budget_gives_dangerous_games_more_rollouts():
+    td, danger = _mixed_td()
+    demo = UCTDemonstrator(rollouts=20, seed=1, budget="adaptive", adaptive_ratio=3.0)
+    out = demo(td.clone())
+    r = out["mcts_rollouts"].numpy()
+    assert np.all(r[danger] == r[0]) and np.all(r[~danger] == r[1]) and r[0] == 3 * r[1]  # share 0.5: 30 / 10
+    assert out["mcts_visits"].sum(-1).tolist() == r.tolist() and out["planner_step"].all()
+    assert demo.controller.moves == 4 and demo.controller.spent == r.sum()
+
+
+def test_window_logs_and_the_learned_opponent_model():
+    envs = pytest.importorskip("pomrl.envs")
+    env = envs.MiniPommermanEnv(num_envs=2, opponent="simple", seed=0, opponent_action=True)
+    demo = UCTDemonstrator(rollouts=10, seed=0, opponent="learned")
+    assert demo.window_keys() == (["planner_step", "mcts_rollouts", "state", "seat"], ["opponent_action"])
+    assert demo.search.opponent_weights is demo.learner.weights  # the search reads the learner's array
+    roll = env.rollout(6, demo, break_when_any_done=False)
+    before = demo.learner.weights.copy()
+    logs = demo.window_logs(roll)
+    assert logs["planner_share"] == 1.0 and logs["rollouts_mean"] == logs["rollouts_p90"] == 10.0
+    assert 0.0 <= logs["opp_model_acc"] <= 1.0
+    assert not np.array_equal(before, demo.learner.weights)
+    plain = UCTDemonstrator(rollouts=10)
+    assert plain.window_keys() == (["planner_step", "mcts_rollouts"], []) and plain.learner is None
+
+
+def test_network_rollout_policy_of_a_filtered_model():
+    from pomrl.agents import MEMORY_SIZE
+    from pomrl.agents.safe_random import safe_action_mask_batch
+    from pomrl.features import action_mask_batch
+    from pomrl.models import make_actor_critic
+
+    model = make_actor_critic({"action_filter": "safe", "compute_dtype": "float32"})
+    policy = make_network_rollout_policy(model.get_policy_operator())
+    from test_danger import board
+
+    st = np.stack([board(flames=[(3, 4)]), board(bombs=[(3, 4, 1, 2)]), board(), board(enemy=(3, 4))])
+    seats = np.array([0, 0, 0, 1])
+    p = policy(st, seats)
+    safe, mask = np.zeros((4, 6), dtype=np.bool_), np.zeros((4, 6), dtype=np.bool_)
+    safe_action_mask_batch(st, seats, np.zeros(MEMORY_SIZE, dtype=np.int16), safe)
+    action_mask_batch(st, seats, mask)
+    assert np.allclose(p.sum(1), 1.0) and np.all(p[~(safe & mask)] == 0.0) and (~safe).any()

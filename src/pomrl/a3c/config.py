@@ -92,6 +92,7 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _num(demo, "c", 0.0, "demo.")
     if demo.get("rollout_policy") not in ("random", "network"):
         raise ValueError(f"demo.rollout_policy must be random | network, got {demo.get('rollout_policy')!r}")
+    _check_research_options(cfg, k)
     algo = cfg["algo"]
     if algo.get("name") not in ALGOS:
         raise ValueError(f"unknown algo {algo.get('name')!r}; expected one of {list(ALGOS)}")
@@ -122,6 +123,36 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
             raise ValueError(
                 "logger=tensorboard needs the tensorboard package (pip install 'pomrl[tensorboard]')"
             ) from None
+
+
+def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
+    """The research options of issue 12 (docs/mcts.md): ``demo.trigger``, ``demo.budget`` (+ ``adaptive_ratio``),
+    ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``, ``opp_model_steps``), and
+    ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take the paper's values)."""
+    from ..mcts.demonstrator import BUDGETS, TRIGGERS
+    from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS
+
+    demo = cfg["demo"]
+    for key, choices, default in (
+        ("trigger", TRIGGERS, "always"),
+        ("budget", BUDGETS, "fixed"),
+        ("action_filter", ACTION_FILTERS, "none"),
+        ("opponent_model", tuple(OPPONENT_MODELS), "random"),
+    ):
+        if demo.get(key, default) not in choices:
+            raise ValueError(f"demo.{key} must be one of {' | '.join(choices)}, got {demo.get(key)!r}")
+    if "adaptive_ratio" in demo:
+        _num(demo, "adaptive_ratio", 1.0, "demo.")
+    if "opp_model_lr" in demo:
+        _num(demo, "opp_model_lr", 0.0, "demo.", strict=True)
+    if "opp_model_steps" in demo:
+        _int(demo, "opp_model_steps", 0, "demo.")
+    model_filter = cfg["model"].get("action_filter", "none")
+    if model_filter == "safe" and k > 0 and demo.get("action_filter", "none") != "safe":
+        raise ValueError(
+            "model.action_filter=safe needs demo.action_filter=safe when k > 0: a demonstrator's move must be an "
+            "action the filtered policy can take"
+        )
 
 
 def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "") -> list[str]:

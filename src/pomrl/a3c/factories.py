@@ -11,19 +11,35 @@ from torchrl.envs import EnvBase
 
 def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:
     """A :class:`pomrl.envs.MiniPommermanEnv` with ``num_envs`` games against ``cfg.opp`` (env options from
-    ``cfg.env``)."""
+    ``cfg.env``). The research options switch on the env keys they read: ``model.action_filter: safe`` ->
+    ``safe_mask``, ``demo.opponent_model: learned`` -> ``opponent_action``."""
     from ..envs import make_env
 
-    return make_env(cfg["env"], opponent=cfg["opp"]["name"], num_envs=num_envs, seed=seed)
+    extra = {}
+    if cfg.get("model", {}).get("action_filter", "none") == "safe":
+        extra["safe_mask"] = True
+    if cfg.get("demo", {}).get("opponent_model", "random") == "learned":
+        extra["opponent_action"] = True
+    return make_env(cfg["env"], opponent=cfg["opp"]["name"], num_envs=num_envs, seed=seed, **extra)
 
 
 def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> TensorDictModuleBase:
     """The demonstrator workers' behaviour policy: a :class:`pomrl.mcts.UCTDemonstrator` with ``cfg.demo``'s
     rollouts, depth and c. With ``demo.rollout_policy: network`` (the paper's PI-A3C-NN) its rollouts are
-    biased by the worker's local policy head (which follows the global weights)."""
+    biased by the worker's local policy head (which follows the global weights). The research options
+    (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``) pass through;
+    under ``trigger: danger`` the worker's own policy (the fast acting path) acts on the quiet games."""
     from ..mcts import UCTDemonstrator
 
     demo = cfg["demo"]
+    trigger = demo.get("trigger", "always")
+    actor = None
+    if trigger == "danger":
+        from ..models import ActingPolicy
+
+        model_cfg = cfg.get("model", {})
+        masked = bool(model_cfg.get("masked_actions", False))
+        actor = ActingPolicy(model, masked=masked, safe=model_cfg.get("action_filter", "none") == "safe")
     rollout_policy = None
     if demo.get("rollout_policy", "random") == "network":
         from ..mcts.demonstrator import make_network_rollout_policy
@@ -36,5 +52,12 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         tie_mode=cfg["env"].get("tie_mode", "paper"),
         seed=seed,
         rollout_policy=rollout_policy,
+        actor=actor,
         opponent=demo.get("opponent_model", "random"),
+        trigger=trigger,
+        budget=demo.get("budget", "fixed"),
+        action_filter=demo.get("action_filter", "none"),
+        adaptive_ratio=float(demo.get("adaptive_ratio", 4.0)),
+        opp_model_lr=float(demo.get("opp_model_lr", 1e-2)),
+        opp_model_steps=int(demo.get("opp_model_steps", 4)),
     )

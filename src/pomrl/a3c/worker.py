@@ -67,13 +67,21 @@ def sync_local(local: nn.Module, shared: nn.Module) -> None:
             lp.copy_(gp)
 
 
-def step_keys(masked: bool, is_demo: bool, soft_target: bool = False) -> tuple[list, list]:
+def step_keys(
+    masked: bool, is_demo: bool, soft_target: bool = False, safe: bool = False, extra: tuple = ((), ())
+) -> tuple[list, list]:
     """The root and ``next`` keys a window keeps (everything the loss and the episode statistics read);
-    ``soft_target``: a demonstrator also keeps the root's ``mcts_visits`` / ``mcts_values``."""
-    root = list(STEP_KEYS) + (["action_mask"] if masked else []) + (["expert_action"] if is_demo else [])
+    ``soft_target``: a demonstrator also keeps the root's ``mcts_visits`` / ``mcts_values``; ``safe``: the
+    model's ``action_filter: safe`` reads ``safe_mask``. A demonstrator keeps ``planner_step`` (the imitation
+    mask under ``demo.trigger: danger``) and ``mcts_rollouts``, and ``extra`` = (root, next) keys its
+    ``window_logs`` reads."""
+    root = list(STEP_KEYS) + (["action_mask"] if masked else []) + (["safe_mask"] if safe else [])
+    if is_demo:
+        root += ["expert_action", "planner_step", "mcts_rollouts"]
     if is_demo and soft_target:
         root += ["mcts_visits", "mcts_values"]
-    return root, list(NEXT_KEYS)
+    root += [k for k in extra[0] if k not in root]
+    return root, list(NEXT_KEYS) + [k for k in extra[1] if k not in NEXT_KEYS]
 
 
 def collect_window(
@@ -161,16 +169,20 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     env = spec.env_factory(cfg, num_envs, int(seeds[1]))
     model = make_actor_critic(cfg["model"])
     sync_local(model, shared_model)
-    losses = make_a3c_losses(model, algo)
+    danger = spec.is_demo and cfg["demo"].get("trigger", "always") == "danger"
+    losses = make_a3c_losses(model, algo, imitation_mask="planner_step" if danger else None)
     masked = bool(cfg["model"].get("masked_actions", False))
+    safe = cfg["model"].get("action_filter", "none") == "safe"
     if spec.is_demo:
         behaviour = spec.demo_factory(cfg, int(seeds[2]), model)
     else:
-        behaviour = ActingPolicy(model, masked=masked)
+        behaviour = ActingPolicy(model, masked=masked, safe=safe)
+    window_logs = getattr(behaviour, "window_logs", None)  # the demonstrator's own figures of a window
     t_max = int(algo["t_max"])
     total_frames = int(cfg["total_frames"])
     max_norm = algo.get("max_grad_norm")
-    root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action")
+    extra = behaviour.window_keys() if hasattr(behaviour, "window_keys") else ((), ())
+    root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action", safe, extra)
     replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
@@ -196,6 +208,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                     replay.write(batch, losses.imitation.tensor_keys.mask)
                 replay_batch, replay_w = replay.minibatch(counters.frames.value)
             loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w)
+            if window_logs is not None:
+                logs.update(window_logs(batch))
             if replay is not None:
                 logs["replay_fill"] = replay.fill
             model.zero_grad(set_to_none=True)

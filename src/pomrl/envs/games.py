@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from ..agents import MEMORY_SIZE, act, opponent_id, reset_memory
+from ..agents.safe_random import safe_action_mask_batch
 from ..features.planes import (
     NUM_PLANES,
     TRACKER_SIZE,
@@ -66,8 +67,12 @@ def make_games(
     tie_mode: str = "paper",
     learner_seat="random",
     seed: int = 0,
+    safe_mask: bool = False,
+    opponent_action: bool = False,
 ) -> SimpleNamespace:
-    """Allocate the arrays of ``num_envs`` games (not yet reset; call :func:`reset_games`)."""
+    """Allocate the arrays of ``num_envs`` games (not yet reset; call :func:`reset_games`). ``safe_mask`` /
+    ``opponent_action``: also fill the outputs ``safe_mask`` (safe_random's safe actions of the learner,
+    :func:`pomrl.agents.safe_random.safe_action_mask`) / ``opp_action`` (the opponent's action in the step)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     B = int(num_envs)
@@ -84,6 +89,9 @@ def make_games(
         trackers=np.zeros((B, TRACKER_SIZE), dtype=np.int16),
         ep_return=np.zeros(B, dtype=np.float32),
         ws=new_workspace(),
+        want_safe_mask=bool(safe_mask),
+        want_opp_action=bool(opponent_action),
+        safe_mem=np.zeros(MEMORY_SIZE, dtype=np.int16),
     )
     seed_games(g, seed)
     return g
@@ -112,6 +120,8 @@ def new_outputs(B: int) -> SimpleNamespace:
         outcome=np.empty((B, 1), dtype=np.int64),
         suicide=np.empty((B, 1), dtype=np.bool_),
         kill=np.empty((B, 1), dtype=np.bool_),
+        safe_mask=np.empty((B, NUM_ACTIONS), dtype=np.bool_),
+        opp_action=np.zeros(B, dtype=np.int64),
     )
 
 
@@ -234,11 +244,13 @@ def step_games_nb(
     outcome_out,
     suicide_out,
     kill_out,
+    opp_action_out=None,
 ):
     """One step of every game: the learner plays ``actions[b]`` from its seat, the opponent (kind ``opp_kind``)
     acts from the other seat on the same state; then sim step, learner reward, tracker update, features.
 
     A game that is already over is not stepped (reward 0, done, statistics 0) until it is reset.
+    ``opp_action_out`` (optional, int64 [B]): the opponent's action in the step (0 for a game not stepped).
     """
     prev = scratch[0]
     cf = scratch[1]
@@ -250,6 +262,8 @@ def step_games_nb(
         outcome_out[b, 0] = 0
         suicide_out[b, 0] = False
         kill_out[b, 0] = False
+        if opp_action_out is not None:
+            opp_action_out[b] = 0
         if is_done(s):
             done_out[b, 0] = True
             _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
@@ -258,6 +272,8 @@ def step_games_nb(
         if a < 0 or a >= NUM_ACTIONS:
             raise ValueError("action out of range 0..5")
         o = act(opp_kind, s, 1 - seat, opp_mems[b], opp_rngs[b])
+        if opp_action_out is not None:
+            opp_action_out[b] = o
         a0 = a if seat == 0 else o
         a1 = o if seat == 0 else a
         for i in range(STATE_SIZE):
@@ -308,6 +324,8 @@ def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNam
         out.suicide,
         out.kill,
     )
+    if g.want_safe_mask:
+        safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)
     return out
 
 
@@ -336,5 +354,8 @@ def step_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
         out.outcome,
         out.suicide,
         out.kill,
+        out.opp_action,
     )
+    if g.want_safe_mask:
+        safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)
     return out

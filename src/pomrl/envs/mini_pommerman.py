@@ -35,6 +35,12 @@ class MiniPommermanEnv(EnvBase):
             ``"random"``.
         seed (int): the seed of every random stream (boards, seats, the opponent's draws). Defaults to 0.
         device: the device of the output tensors. Defaults to ``"cpu"``.
+        safe_mask (bool): also emit ``"safe_mask"`` (bool ``[B, 6]``): the learner's actions that the known bombs
+            and flames do not make fatal, with safe_random's fallbacks, never empty
+            (:func:`pomrl.agents.safe_random.safe_action_mask`; costs one safe_random decision per game and step;
+            ``model.action_filter: safe``). Defaults to False.
+        opponent_action (bool): also emit ``"opponent_action"`` (int64 ``[B]``): the action the opponent took in
+            the step that led here (0 after a reset; the learned opponent model trains on it). Defaults to False.
 
     The learner plays the seat given by ``"seat"`` (agent id 0 or 1); the opponent plays the other seat and acts
     inside :meth:`_step`, on the same state as the learner (simultaneous moves). The observation is the 28 planes
@@ -98,8 +104,12 @@ class MiniPommermanEnv(EnvBase):
         learner_seat: str | int = "random",
         seed: int = 0,
         device: Any = "cpu",
+        safe_mask: bool = False,
+        opponent_action: bool = False,
     ):
-        self.games = make_games(num_envs, opponent, start_mode, tie_mode, learner_seat, seed)
+        extra = {"safe_mask": safe_mask, "opponent_action": opponent_action}
+        self.games = make_games(num_envs, opponent, start_mode, tie_mode, learner_seat, seed, **extra)
+        self.safe_mask, self.opponent_action = bool(safe_mask), bool(opponent_action)
         self.opponent = opponent
         self.start_mode = start_mode
         self.tie_mode = tie_mode
@@ -124,6 +134,14 @@ class MiniPommermanEnv(EnvBase):
             shape=(B,),
             device=dev,
         )
+        if self.safe_mask:
+            self.full_observation_spec["safe_mask"] = Categorical(
+                2, shape=(B, NUM_ACTIONS), dtype=torch.bool, device=dev
+            )
+        if self.opponent_action:
+            self.full_observation_spec["opponent_action"] = Categorical(
+                NUM_ACTIONS, shape=(B,), dtype=torch.int64, device=dev
+            )
         self.action_spec = Categorical(NUM_ACTIONS, shape=(B,), dtype=torch.int64, device=dev)
         self.reward_spec = Unbounded(shape=(B, 1), dtype=torch.float32, device=dev)
         self.full_done_spec = Composite(
@@ -175,6 +193,10 @@ class MiniPommermanEnv(EnvBase):
         }
         if with_reward:
             src["reward"] = torch.from_numpy(out.reward)
+        if self.safe_mask:
+            src["safe_mask"] = torch.from_numpy(out.safe_mask)
+        if self.opponent_action:
+            src["opponent_action"] = torch.from_numpy(out.opp_action)
         if self._on_cpu:
             # the arrays are fresh CPU arrays of the spec'd shapes: skip tensordict's per-key validation
             return TensorDict._new_unsafe(src, batch_size=self.batch_size, device=self.device)
@@ -197,7 +219,8 @@ class MiniPommermanEnv(EnvBase):
 def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommermanEnv:
     """Build a :class:`MiniPommermanEnv` from a mapping (a Hydra ``env`` config or a dict) plus keyword overrides.
 
-    Recognised keys: ``num_envs, opponent, start_mode, tie_mode, learner_seat, seed, device``. ``max_steps`` may be
+    Recognised keys: ``num_envs, opponent, start_mode, tie_mode, learner_seat, seed, device, safe_mask,
+    opponent_action``. ``max_steps`` may be
     present but must be 800 (fixed by the rules). An ``opponent`` given as a mapping with a ``name`` (the
     ``conf/opp`` group) is accepted. Unknown keys raise ValueError.
     """
@@ -213,7 +236,10 @@ def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommerman
     opp = kw.get("opponent")
     if opp is not None and not isinstance(opp, str) and hasattr(opp, "get"):
         kw["opponent"] = opp.get("name")
-    allowed = {"num_envs", "opponent", "start_mode", "tie_mode", "learner_seat", "seed", "device"}
+    allowed = {
+        "num_envs", "opponent", "start_mode", "tie_mode", "learner_seat", "seed", "device", "safe_mask",
+        "opponent_action",
+    }  # fmt: skip
     unknown = sorted(set(kw) - allowed)
     if unknown:
         raise ValueError(f"unknown env option(s) {unknown}; expected some of {sorted(allowed)}")

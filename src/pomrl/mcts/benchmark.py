@@ -5,6 +5,12 @@ Figures (one core, numba, depth 25, C = sqrt(2), paper tie mode):
 - ``mcts_move_ms_75`` / ``mcts_move_ms_150``: milliseconds per move (one search) at 75 / 150 rollouts, averaged
   over a fixed set of mid-game positions, median of repeats.
 - ``mcts_rollouts_per_s``: iterations (selection + expansion + rollout + backup) per second at 150 rollouts.
+- research options (issue 12, ``docs/mcts.md``), each at 75 rollouts on the same positions:
+  ``mcts_move_ms_75_safe`` (``action_filter: safe``, the root filter), ``mcts_move_ms_75_adaptive`` (``budget:
+  adaptive``, ratio 4, the controller's per-move budgets with the positions' danger flags; mean 75 per move),
+  ``mcts_move_ms_75_learned`` (``opponent_model: learned``, the compiled network with random weights in the
+  tree and the rollouts); ``safe_mask_us`` / ``is_danger_us``: microseconds per
+  :func:`pomrl.agents.safe_random.safe_action_mask` / :func:`pomrl.mcts.danger.is_danger` call on the positions.
 
 The positions come from real games: UCT(75) against UCT(75) from freshly generated paper-mode boards, sampled
 at steps 10, 25 and 40 of each game (both players alive), one game after another until there are enough.
@@ -16,10 +22,15 @@ import time
 
 import numpy as np
 
+from ..agents.memory import MEMORY_SIZE
+from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import OFF_STEP, START_RANDOM_CORNERS, STATE_SIZE
 from ..sim.core import is_done, new_state, step
 from ..sim.generate import reset
 from ..sim.rng import make_rng
+from .budget import AdaptiveBudget
+from .danger import is_danger_batch
+from .opponent_model import DEFAULT_HIDDEN, num_weights
 from .uct import UCTSearch
 
 _SAMPLE_STEPS = (10, 25, 40)
@@ -43,17 +54,51 @@ def midgame_states(n: int = 24, seed: int = 0) -> np.ndarray:
     return np.stack(out).astype(np.int16).reshape(n, STATE_SIZE)
 
 
-def _ms_per_move(states: np.ndarray, rollouts: int, repeats: int) -> float:
-    search = UCTSearch(rollouts, seed=0)
+def _ms_per_move(states: np.ndarray, rollouts: int, repeats: int, budget=None, **options) -> float:
+    """Milliseconds per move; ``budget(b) -> int64 [1]`` (optional) gives move ``b``'s rollouts."""
+    search = UCTSearch(rollouts, seed=0, max_rollouts=4 * rollouts if budget else None, **options)
     one = states[:1]
     search.search(one, [0])  # compile / warm the workspace
     per_repeat = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         for b in range(states.shape[0]):
-            search.search(states[b : b + 1], [b % 2])
+            search.search(states[b : b + 1], [b % 2], budgets=budget(b) if budget else None)
         per_repeat.append((time.perf_counter() - t0) / states.shape[0])
     return float(np.median(per_repeat) * 1e3)
+
+
+def _us_per_call(states: np.ndarray, fn, repeats: int) -> float:
+    """Microseconds per state of ``fn(states, seats)`` (a batch call over the positions)."""
+    seats = np.arange(states.shape[0], dtype=np.int64) % 2
+    fn(states, seats)  # compile
+    per_repeat = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(50):
+            fn(states, seats)
+        per_repeat.append((time.perf_counter() - t0) / (50 * states.shape[0]))
+    return float(np.median(per_repeat) * 1e6)
+
+
+def research_figures(states: np.ndarray, repeats: int) -> dict:
+    """The research options' figures (module docstring) on ``states``."""
+    seats = np.arange(states.shape[0], dtype=np.int64) % 2
+    danger = np.zeros(states.shape[0], dtype=np.bool_)
+    is_danger_batch(states, seats, danger)
+    ctl = AdaptiveBudget(75, ratio=4.0)
+    weights = np.random.default_rng(0).normal(0.0, 0.1, num_weights(DEFAULT_HIDDEN)).astype(np.float32)
+    mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
+    masks = np.zeros((states.shape[0], 6), dtype=np.bool_)
+    flags = np.zeros(states.shape[0], dtype=np.bool_)
+    return {
+        "mcts_move_ms_75_safe": _ms_per_move(states, 75, repeats, action_filter="safe"),
+        "mcts_move_ms_75_adaptive": _ms_per_move(states, 75, repeats, budget=lambda b: ctl.budgets(danger[b : b + 1])),
+        "mcts_move_ms_75_learned": _ms_per_move(states, 75, repeats, opponent="learned", opponent_weights=weights),
+        "safe_mask_us": _us_per_call(states, lambda s, q: safe_action_mask_batch(s, q, mem, masks), repeats),
+        "is_danger_us": _us_per_call(states, lambda s, q: is_danger_batch(s, q, flags), repeats),
+        "danger_share": float(danger.mean()),
+    }
 
 
 def run(quick: bool = False) -> dict:
@@ -62,6 +107,9 @@ def run(quick: bool = False) -> dict:
     repeats = 3 if quick else 7
     ms75 = _ms_per_move(states, 75, repeats)
     ms150 = _ms_per_move(states, 150, repeats)
+    research = research_figures(states, repeats)
+    ms = {"unit": "ms", "target": None, "reference": "mcts_move_ms_75 (same positions, fixed budget, random opponent)"}
+    us = {"unit": "us", "target": None, "reference": None}
     return {
         "mcts_move_ms_75": {
             "value": ms75,
@@ -81,4 +129,6 @@ def run(quick: bool = False) -> dict:
             "target": None,
             "reference": "reference Python ~1.6K depth-25 rollouts/s; C++ ~420K",
         },
+        **{k: {"value": research[k], **ms} for k in research if k.startswith("mcts_move_ms_75_")},
+        **{k: {"value": research[k], **us} for k in ("safe_mask_us", "is_danger_us")},
     }

@@ -227,11 +227,18 @@ def make_network_rollout_policy(
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """A ``rollout_policy`` from a policy network: featurize the leaf states for their seat (28 planes,
     :func:`exact_trackers`), run ``module`` (reads ``obs_key`` [+ ``mask_key``], writes ``logits_key``), and return
-    ``softmax(logits / temperature)`` with illegal actions (the feature mask) at probability 0."""
+    ``softmax(logits / temperature)`` with illegal actions (the feature mask) at probability 0. A module that
+    reads ``safe_mask`` (``model.action_filter: safe``) gets the leaf states' safe masks, and the actions outside
+    them get probability 0 as well (:func:`pomrl.models.actor_critic.policy_mask`)."""
+    from ..agents.memory import MEMORY_SIZE
+    from ..agents.safe_random import safe_action_mask_batch
     from ..features import action_mask_batch, featurize_batch, new_planes
+    from ..models.actor_critic import policy_mask
 
     if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
         raise ValueError(f"temperature: expected a number > 0, got {temperature!r}")
+    reads_safe = "safe_mask" in module.in_keys
+    mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
 
     @torch.no_grad()
     def policy(states: np.ndarray, seats: np.ndarray) -> np.ndarray:
@@ -244,9 +251,15 @@ def make_network_rollout_policy(
         data = {obs_key: torch.from_numpy(planes)}
         if mask_key is not None:
             data[mask_key] = torch.from_numpy(mask)
+        allowed = torch.from_numpy(mask)
+        if reads_safe:
+            safe = np.zeros((n, NUM_ACTIONS), dtype=np.bool_)
+            safe_action_mask_batch(states, seats.astype(np.int64), mem, safe)
+            data["safe_mask"] = torch.from_numpy(safe)
+            allowed = policy_mask(data["safe_mask"], allowed)
         td = module(TensorDict(data, batch_size=[n]))
         logits = td.get(logits_key).float() / temperature
-        logits = logits.masked_fill(~torch.from_numpy(mask), float("-inf"))
+        logits = logits.masked_fill(~allowed, float("-inf"))
         return torch.softmax(logits, dim=-1).numpy()
 
     return policy

@@ -71,13 +71,16 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     return opts
 
 
-def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = None) -> A3CLosses:
+def make_a3c_losses(
+    model: ActorValueOperator, cfg: Mapping[str, Any] | None = None, imitation_mask: str | None = None
+) -> A3CLosses:
     """Build the A3C + planner-imitation losses on ``model`` (from :func:`pomrl.models.make_actor_critic`).
 
     ``cfg`` holds the loss options (gamma, value_coeff, policy_coeff, entropy_coeff, imitation_coeff,
     critic_loss, a3c_loss_on_demo, imitation_target, imitation_temperature); missing ones take the paper's
     values. The imitation target also applies to the demonstration-replay term (``replay``, on the policy
-    operator: replayed pairs carry observations, not the trunk's ``hidden``).
+    operator: replayed pairs carry observations, not the trunk's ``hidden``). ``imitation_mask``: the boolean key
+    marking the rows that carry a demonstration (``planner_step`` under ``demo.trigger: danger``; None: every row).
     """
     opts = loss_options(cfg)
     policy_head, value_head = model.get_policy_head(), model.get_value_head()
@@ -91,6 +94,8 @@ def make_a3c_losses(model: ActorValueOperator, cfg: Mapping[str, Any] | None = N
     estimator = TD1Estimator(gamma=float(opts["gamma"]), value_network=None)
     target = {"target": opts["imitation_target"], "temperature": float(opts["imitation_temperature"])}
     imitation = PlannerImitationLoss(policy_head, coeff=float(opts["imitation_coeff"]), **target)
+    if imitation_mask is not None:
+        imitation.set_keys(mask=imitation_mask)
     replay = PlannerImitationLoss(model.get_policy_operator(), **target)
     return A3CLosses(
         trunk=model.module[0],
