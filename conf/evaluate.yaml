@@ -7,14 +7,15 @@ defaults:
   - demo: mcts              # the UCT parameters of agent=mcts (rollouts, depth, c)
   - _self_
 
-agent: mcts                 # mcts | simple | static | random | safe_random (| checkpoint, from the training code)
+agent: mcts                 # mcts | simple | static | random | safe_random | checkpoint (a trained policy: ckpt=)
 games: 200                  # number of games; game g: the agent plays seat g % 2
 seed: 0                     # boards and every agent's random stream derive from it (game g owns its streams)
 rollouts: 75                # UCT rollouts per move for agent=mcts (demo.rollouts follows it); paper: 75, 150
 opponent_model: random      # how agent=mcts simulates the opponent in its search: random (paper) | static | simple
                             # | safe_random | same (= the real opponent, an ablation)
 rollout_opponent_model: null  # the opponent model in the rollouts only (null: as opponent_model)
-ckpt: null                  # checkpoint path for agent=checkpoint
+ckpt: null                  # agent=checkpoint: a checkpoint / models/<name>.pt file, or a run dir (its final.pt, else last.pt)
+policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sample (softmax draw from the game's stream)
 log_every: 10               # progress line on stderr every this many games (0: none)
 
 hydra:

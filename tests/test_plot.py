@@ -52,3 +52,21 @@ def test_bad_arguments_give_one_line_errors(tmp_path, capsys):
         main([f"run={tmp_path}"])
     with pytest.raises(SystemExit, match="unknown argument"):
         main([f"run={tmp_path}", "colour=red"])
+
+
+def test_any_column_with_empty_cells_is_plotted(tmp_path, capsys):
+    """An eval column is empty on training rows (and the training columns on eval rows): those rows are skipped."""
+    d = tmp_path / "run"
+    d.mkdir()
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frames", "wall_s", "train/reward_mean", "eval/greedy_reward_mean"])
+        w.writerows([[0, 0, -1.0, ""], [100, 1, -0.8, ""], [100, 2, "", -0.5], [200, 3, -0.6, ""], [200, 4, "", 0.5]])
+    png, data = plot(tmp_path, tmp_path / "plots", metric="eval/greedy_reward_mean", points=3)
+    rows = [r for r in csv.DictReader(open(data)) if r["x"] == "frames"]
+    assert [float(r["value"]) for r in rows] == [100, 150, 200]
+    assert np.allclose([float(r["mean"]) for r in rows], [-0.5, 0.0, 0.5])
+    main([f"run={tmp_path}", "metric=train/reward_mean", f"out={tmp_path / 'p2'}"])
+    assert "| run | 1 | -0.600 +- 0.000 |" in capsys.readouterr().out  # the last logged training value
+    with pytest.raises(SystemExit, match="2 or more logged values of 'eval/sample_reward_mean'"):
+        main([f"run={tmp_path}", "metric=eval/sample_reward_mean"])

@@ -2,9 +2,13 @@
 
 A checkpoint is a ``torch.save`` of a plain dict (loadable with ``weights_only=True``)::
 
-    format "pomrl-a3c", version 1, model (state dict), optimizer (SharedAdam state dict),
-    counters {frames, episodes, updates, wall_s, segment, metrics...}, config (the resolved train config),
-    rng {torch (the parent's torch RNG state), seed, segment}
+    format "pomrl-a3c", version 1, kind "train" (absent in older files: "train"), model (state dict),
+    optimizer (SharedAdam state dict), counters {frames, episodes, updates, wall_s, segment, metrics...},
+    config (the resolved train config), rng {torch (the parent's torch RNG state), seed, segment}
+
+A shipped model (``python -m pomrl.ship``, ``models/<name>.pt``) is the same format with kind "model": model,
+counters and config only (no optimiser state, no RNG), so it is small; :func:`load_policy` reads both kinds,
+a resume needs kind "train".
 
 Workers' random streams are derived from ``(seed, segment)`` (``numpy.random.SeedSequence``); a resumed run
 starts the next segment, so its streams are fresh and reproducible from the checkpoint, not a replay of the
@@ -26,6 +30,8 @@ FORMAT = "pomrl-a3c"
 VERSION = 1
 LAST = "last.pt"
 FINAL = "final.pt"
+#: the checkpoint kinds and the keys each must hold
+KINDS = {"train": ("model", "optimizer", "counters", "config"), "model": ("model", "counters", "config")}
 
 
 def save_checkpoint(path: str | os.PathLike, payload: Mapping[str, Any]) -> Path:
@@ -55,9 +61,10 @@ def save_checkpoint(path: str | os.PathLike, payload: Mapping[str, Any]) -> Path
     return path
 
 
-def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """Load and check a checkpoint; ValueError (one line, naming the file) if it is missing, truncated, corrupt,
-    or not a pomrl checkpoint."""
+def load_checkpoint(path: str | os.PathLike, kinds: tuple[str, ...] = ("train",)) -> dict[str, Any]:
+    """Load and check a checkpoint of one of ``kinds`` (``train``: a training checkpoint, ``model``: a shipped
+    model, see the module docstring); ValueError (one line, naming the file) if it is missing, truncated,
+    corrupt, not a pomrl checkpoint or of another kind."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"checkpoint {path}: no such file")
@@ -70,16 +77,31 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"checkpoint {path}: not a pomrl training checkpoint (format {FORMAT!r} expected)")
     if data.get("version") != VERSION:
         raise ValueError(f"checkpoint {path}: version {data.get('version')!r}, this code reads version {VERSION}")
-    for key in ("model", "optimizer", "counters", "config"):
+    kind = data.get("kind", "train")
+    if kind not in KINDS:
+        raise ValueError(f"checkpoint {path}: unknown kind {kind!r}; expected one of {sorted(KINDS)}")
+    if kind not in kinds:
+        what = "a shipped model (no optimiser state)" if kind == "model" else f"a {kind!r} checkpoint"
+        raise ValueError(f"checkpoint {path}: {what}, not a {' or '.join(kinds)} checkpoint")
+    for key in KINDS[kind]:
         if key not in data:
             raise ValueError(f"checkpoint {path}: missing {key!r}")
     return data
 
 
 def find_checkpoint(path: str | os.PathLike) -> Path:
-    """``path`` itself if it is a file, else ``<path>/last.pt``."""
+    """``path`` itself if it is a file; for a run directory its ``final.pt`` (written at a clean end) if
+    present, else its ``last.pt``. ValueError (one line) when there is no such file or directory, or the
+    directory holds neither."""
     path = Path(path)
-    return path if path.is_file() else path / LAST
+    if path.is_file():
+        return path
+    if path.is_dir():
+        for name in (FINAL, LAST):
+            if (path / name).is_file():
+                return path / name
+        raise ValueError(f"checkpoint {path}: a directory with neither {FINAL} nor {LAST}")
+    raise ValueError(f"checkpoint {path}: no such file or run directory")
 
 
 class CheckpointPolicy:
@@ -88,8 +110,10 @@ class CheckpointPolicy:
     Keeps, per game slot ``b``, the previous state and the feature tracker that the 28 planes need (the enemy's
     ammo, blast strength and kick are learned from what is seen between consecutive states). A slot whose state
     is a game start (``step_count == 0``) or does not follow its previous state by exactly one step starts a new
-    tracker, so a caller needs no reset call; :meth:`reset` forces it. ``greedy=True`` takes the most likely
-    action, else actions are sampled with the policy's own seeded generator. The forward pass runs with
+    tracker, so a caller needs no reset call; :meth:`reset` forces it. Row ``i`` of a call is slot ``i`` unless
+    ``slots`` names the slots of the rows (a batched evaluation passes only its games still running).
+    ``greedy=True`` takes the most likely action, else actions are sampled with the policy's own seeded
+    generator. The forward pass runs with
     ``threads`` torch threads (1 by default: at a few games per call extra threads only contend; measured
     1.1 ms vs 35 ms per B=1 call with 2 threads on a busy 2-core machine).
     """
@@ -118,8 +142,12 @@ class CheckpointPolicy:
         return torch.multinomial(probs, 1, generator=self.generator).squeeze(-1).numpy().astype(np.int64)
 
     @torch.no_grad()
-    def probs(self, states: np.ndarray, seats) -> torch.Tensor:
-        """The policy's action probabilities (float32 [B, 6]); advances the per-slot trackers."""
+    def probs(self, states: np.ndarray, seats, slots: np.ndarray | None = None) -> torch.Tensor:
+        """The policy's action probabilities (float32 [B, 6]); advances the per-slot trackers.
+
+        ``slots`` (int [B], distinct): the slot of each row; None means rows ``0..B-1``, and a call with another
+        B than the previous one forgets every slot. With ``slots`` the slots are kept across calls of any size.
+        """
         from tensordict import TensorDict
 
         from .features import (
@@ -137,16 +165,28 @@ class CheckpointPolicy:
             raise ValueError(f"states: expected [B, STATE_SIZE] int16, got shape {states.shape}")
         n = states.shape[0]
         seats = np.ascontiguousarray(np.broadcast_to(np.asarray(seats, dtype=np.int64), (n,)))
-        if self.prev is None or self.prev.shape[0] != n:
-            self.prev = states.copy()
-            self.trackers = new_trackers(n)
-        fresh = (states[:, OFF_STEP] == 0) | (states[:, OFF_STEP] != self.prev[:, OFF_STEP] + 1)
-        reset_tracker_batch(self.trackers, fresh)
-        self.prev[fresh] = states[fresh]
-        update_tracker_batch(self.trackers, self.prev, states, seats)  # a fresh slot: prev == state, no-op
-        self.prev[:] = states
+        if slots is None:
+            if self.prev is None or self.prev.shape[0] != n:
+                self.prev, self.trackers = states.copy(), new_trackers(n)
+            rows = slice(None)
+        else:
+            rows = np.asarray(slots, dtype=np.int64)
+            size = int(rows.max()) + 1 if n else 0
+            if self.prev is None or self.prev.shape[0] < size:  # new slots: their state is taken as fresh below
+                old = 0 if self.prev is None else self.prev.shape[0]
+                grow = np.zeros((size - old, states.shape[1]), dtype=np.int16)
+                self.prev = grow if self.prev is None else np.concatenate([self.prev, grow])
+                grown = new_trackers(size - old)
+                self.trackers = grown if self.trackers is None else np.concatenate([self.trackers, grown])
+        prev, trackers = self.prev[rows].copy(), self.trackers[rows].copy()
+        fresh = (states[:, OFF_STEP] == 0) | (states[:, OFF_STEP] != prev[:, OFF_STEP] + 1)
+        reset_tracker_batch(trackers, fresh)
+        prev[fresh] = states[fresh]
+        update_tracker_batch(trackers, prev, states, seats)  # a fresh slot: prev == state, no-op
+        self.prev[rows] = states
+        self.trackers[rows] = trackers
         planes = new_planes(n)
-        featurize_batch(states, self.trackers, seats, planes)
+        featurize_batch(states, trackers, seats, planes)
         data = {"observation": torch.from_numpy(planes)}
         if self.masked:
             mask = np.zeros((n, 6), dtype=np.bool_)
@@ -162,15 +202,23 @@ class CheckpointPolicy:
 
 
 def load_policy(ckpt_path: str | os.PathLike, greedy: bool = True, seed: int = 0) -> CheckpointPolicy:
-    """The policy stored in a training checkpoint (a file or a run directory, which means its ``last.pt``).
+    """The policy stored in a training checkpoint or a shipped model (a file, or a run directory: its
+    ``final.pt`` if present, else its ``last.pt``; :func:`find_checkpoint`).
 
     Returns a :class:`CheckpointPolicy`: ``policy(states, seats) -> actions`` (numpy), with features and the
     opponent tracker handled inside (new games are detected from the states' step counts).
     """
+    data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
+    return policy_from_weights(data["model"], data["config"].get("model", {}), greedy=greedy, seed=seed)
+
+
+def policy_from_weights(
+    state_dict: Mapping[str, torch.Tensor], model_cfg: Mapping[str, Any], greedy: bool = True, seed: int = 0
+) -> CheckpointPolicy:
+    """A :class:`CheckpointPolicy` on a fresh copy of the network ``model_cfg`` holding ``state_dict`` (a copy:
+    the training run's shared weights may move on while it plays)."""
     from .models import make_actor_critic
 
-    data = load_checkpoint(find_checkpoint(ckpt_path))
-    model_cfg = data["config"].get("model", {})
     model = make_actor_critic(model_cfg)
-    model.load_state_dict(data["model"])
+    model.load_state_dict(state_dict)
     return CheckpointPolicy(model, greedy=greedy, seed=seed, masked=bool(model_cfg.get("masked_actions", False)))

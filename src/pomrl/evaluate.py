@@ -13,6 +13,9 @@ Agents come from a small registry: :func:`make_agent` ``(name, cfg) -> Agent``, 
 group's parameters, backing up rewards under the env's tie mode), and the kinds of :data:`pomrl.agents.OPPONENTS`
 (``static``, ``random``, ``simple``, ``safe_random``). Other rooms add agents with :func:`register_agent`; the
 modules named in ``PLUGINS`` are imported on first use of their agent name (``checkpoint``, for the training code).
+An agent that also has ``play_games(opp_name, games, seed, start_mode, tie_mode, log_every, log)`` (the
+``checkpoint`` agent) plays all games against a built-in opponent at once, in lockstep (one batched network
+forward per step), with the same per-game streams and so the same games as :func:`play_match`.
 """
 
 from __future__ import annotations
@@ -130,6 +133,41 @@ for _name in ("static", "random", "simple", "safe_random"):
     register_agent(_name, lambda cfg, _n=_name: BuiltinAgent(_n))
 
 
+def new_match_result(games: int) -> dict[str, np.ndarray]:
+    """The per-game arrays of a :func:`play_match` result, zeroed (seats ``g % 2``)."""
+    return {
+        "outcome": np.zeros(games, dtype=np.int8),
+        "timeout": np.zeros(games, dtype=np.bool_),
+        "length": np.zeros(games, dtype=np.int64),
+        "reward": np.zeros(games, dtype=np.float32),
+        "seat": (np.arange(games) % 2).astype(np.int64),
+        "agent_suicide": np.zeros(games, dtype=np.bool_),
+        "opp_suicide": np.zeros(games, dtype=np.bool_),
+        "agent_kill": np.zeros(games, dtype=np.bool_),
+    }
+
+
+def record_game_end(
+    out: dict[str, np.ndarray], g: int, s: np.ndarray, prev: np.ndarray, a0: int, a1: int, seat: int, tie_mode: int
+) -> None:
+    """Write game ``g``'s entries of ``out`` from its final state ``s``, the state ``prev`` before the last step
+    and that step's actions ``a0, a1``; the agent played ``seat``, ``tie_mode`` is the mode's id."""
+    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP
+    from .sim.core import reward
+
+    me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
+    other = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
+    out["outcome"][g] = 1 if me and not other else (-1 if other and not me else 0)
+    out["timeout"][g] = me and other
+    out["length"][g] = s[OFF_STEP]
+    out["reward"][g] = reward(s, seat, tie_mode)
+    if not me:
+        out["agent_suicide"][g] = died_by_own_hand(prev, a0, a1, seat)
+    if not other:
+        out["opp_suicide"][g] = died_by_own_hand(prev, a0, a1, 1 - seat)
+        out["agent_kill"][g] = killed_by(prev, a0, a1, seat)
+
+
 def play_match(
     agent: Agent,
     opp: Agent,
@@ -143,9 +181,10 @@ def play_match(
     """Play the games (see the module docstring). Returns arrays of length ``games`` from the agent's side:
     ``outcome`` (1 win, -1 loss, 0 tie), ``timeout`` (tie at step 800, both alive), ``length``, ``reward``
     (final reward under ``tie_mode``), ``seat``, ``agent_suicide`` / ``opp_suicide`` (that player died by its own
-    hand, see :func:`died_by_own_hand`); plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
-    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP, start_mode_id, tie_mode_id
-    from .sim.core import is_done, new_state, new_workspace, reward, step_ws
+    hand, see :func:`died_by_own_hand`), ``agent_kill`` (the opponent died by the agent's bombs, see
+    :func:`killed_by`); plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
+    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, start_mode_id, tie_mode_id
+    from .sim.core import is_done, new_state, new_workspace, step_ws
     from .sim.generate import reset
     from .sim.rng import make_rngs
 
@@ -154,15 +193,7 @@ def play_match(
         raise ValueError(f"games: expected an integer >= 1, got {games!r}")
     rngs = make_rngs(seed, 3 * games)
     s, ws = new_state(), new_workspace()
-    out = {
-        "outcome": np.zeros(games, dtype=np.int8),
-        "timeout": np.zeros(games, dtype=np.bool_),
-        "length": np.zeros(games, dtype=np.int64),
-        "reward": np.zeros(games, dtype=np.float32),
-        "seat": (np.arange(games) % 2).astype(np.int64),
-        "agent_suicide": np.zeros(games, dtype=np.bool_),
-        "opp_suicide": np.zeros(games, dtype=np.bool_),
-    }
+    out = new_match_result(games)
     prev = new_state()
     agent_time, agent_moves = 0.0, 0
     for g in range(games):
@@ -184,24 +215,23 @@ def play_match(
                         acts[p] = players[p].act(s)
             prev[:] = s
             step_ws(s, acts[0], acts[1], ws)
-        me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
-        other = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
-        out["outcome"][g] = 1 if me and not other else (-1 if other and not me else 0)
-        out["timeout"][g] = me and other
-        out["length"][g] = s[OFF_STEP]
-        out["reward"][g] = reward(s, seat, tm)
-        for p, key in ((seat, "agent_suicide"), (1 - seat, "opp_suicide")):
-            if s[OFF_AGENTS + p * AGENT_FIELDS + A_ALIVE] == 0:
-                out[key][g] = died_by_own_hand(prev, acts[0], acts[1], p)
+        record_game_end(out, g, s, prev, acts[0], acts[1], seat, tm)
         if log is not None and log_every and (g + 1) % log_every == 0:
-            o = out["outcome"][: g + 1]
-            log(
-                f"[{g + 1}/{games}] W/L/T = {(o == 1).sum()}/{(o == -1).sum()}/{(o == 0).sum()}, "
-                f"mean reward {out['reward'][: g + 1].mean():.3f}, {agent_time / max(agent_moves, 1) * 1e3:.2f} ms/move"
-            )
+            log(progress_line(out, g + 1, games, agent_time, agent_moves))
     out["agent_time_s"] = np.float64(agent_time)
     out["agent_moves"] = np.int64(agent_moves)
     return out
+
+
+def progress_line(out: dict[str, np.ndarray], done: int, games: int, agent_time: float, agent_moves: int) -> str:
+    """``[done/games] W/L/T = ..., mean reward ..., ms/move`` over the games finished so far (``out["length"] >
+    0`` marks them: every game lasts at least one step)."""
+    fin = out["length"] > 0
+    o = out["outcome"][fin]
+    return (
+        f"[{done}/{games}] W/L/T = {(o == 1).sum()}/{(o == -1).sum()}/{(o == 0).sum()}, "
+        f"mean reward {out['reward'][fin].mean():.3f}, {agent_time / max(agent_moves, 1) * 1e3:.2f} ms/move"
+    )
 
 
 def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
@@ -215,6 +245,16 @@ def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
     return bool(is_suicide(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
 
 
+def killed_by(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
+    """The other player died in the step ``prev -> (a0, a1)``: would it have survived without ``seat``'s bombs?
+    (a kill by ``seat``). The env's rule (:func:`pomrl.envs.games.is_kill`, the mirror of the suicide rule)."""
+    from .envs.games import is_kill
+    from .sim.core import new_state, new_workspace
+
+    prev = np.ascontiguousarray(prev, dtype=np.int16)
+    return bool(is_kill(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
+
+
 def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:
     """Mean and its normal-approximation 95% interval (mean +- 1.96 * sample std / sqrt(n))."""
     x = np.asarray(x, dtype=np.float64)
@@ -226,7 +266,8 @@ def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:
 
 
 def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Counts (wins, losses, ties split into double deaths and timeouts, per seat), mean reward and its CI."""
+    """Counts (wins, losses, ties split into double deaths and timeouts, per seat; the agent's suicides and
+    kills, also in double deaths), mean reward and its CI, mean length."""
     o, t, seat = res["outcome"], res["timeout"], res["seat"]
     m, lo, hi = mean_ci95(res["reward"])
     by_seat = {}
@@ -244,6 +285,9 @@ def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
         "tie_timeout": int(((o == 0) & t).sum()),
         "L_by_suicide": int(((o == -1) & res["agent_suicide"]).sum()),
         "W_by_opp_suicide": int(((o == 1) & res["opp_suicide"]).sum()),
+        "suicides": int(res["agent_suicide"].sum()),
+        "kills": int(res["agent_kill"].sum()),
+        "W_by_kill": int(((o == 1) & res["agent_kill"]).sum()),
         "mean_reward": m,
         "ci95": [lo, hi],
         "mean_length": float(res["length"].mean()),
@@ -253,11 +297,12 @@ def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
-def last_line(summary: dict[str, Any]) -> str:
-    """The contract's final line: ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)``."""
+def last_line(summary: dict[str, Any], prefix: str = "eval") -> str:
+    """The contract's final line: ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)`` (another ``prefix``,
+    e.g. ``eval (sample)``, for the lines before it)."""
     lo, hi = summary["ci95"]
     return (
-        f"eval: W/L/T = {summary['W']}/{summary['L']}/{summary['T']}, "
+        f"{prefix}: W/L/T = {summary['W']}/{summary['L']}/{summary['T']}, "
         f"mean reward {summary['mean_reward']:.3f} (95% CI {lo:.3f}..{hi:.3f})"
     )
 
@@ -295,19 +340,18 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
             if agent.search.rollout_opponent != agent.search.opponent
             else ")"
         )
+    batched = hasattr(agent, "play_games") and isinstance(opp, BuiltinAgent)
+    if cfg.agent == "checkpoint":
+        what += f" ({agent.ckpt}, {'sampled' if agent.sample else 'greedy'} policy{', batched' if batched else ''})"
     print(f"evaluate: {what} vs {cfg.opp.name}, {games} games, seed {cfg.seed}, {mode}", flush=True)
     _warm_up(agent, opp, str(cfg.env.start_mode))
     t0 = time.perf_counter()
-    res = play_match(
-        agent,
-        opp,
-        games,
-        int(cfg.seed),
-        str(cfg.env.start_mode),
-        str(cfg.env.tie_mode),
-        int(cfg.get("log_every", 0) or 0),
-        lambda msg: print(msg, file=sys.stderr, flush=True),
-    )
+    args = (games, int(cfg.seed), str(cfg.env.start_mode), str(cfg.env.tie_mode), int(cfg.get("log_every", 0) or 0))
+    log = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
+    if batched:  # all games in lockstep, one forward per step (same games as play_match)
+        res = agent.play_games(opp.name, *args, log)
+    else:
+        res = play_match(agent, opp, *args, log)
     wall = time.perf_counter() - t0
     summ = summarize(res)
     report = {
@@ -320,11 +364,13 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "rollouts": int(cfg.demo.rollouts) if cfg.agent == "mcts" else None,
         "opponent_model": agent.search.opponent if cfg.agent == "mcts" else None,
         "rollout_opponent_model": agent.search.rollout_opponent if cfg.agent == "mcts" else None,
+        "ckpt": str(agent.ckpt) if cfg.agent == "checkpoint" else None,
+        "policy_mode": ("sample" if agent.sample else "greedy") if cfg.agent == "checkpoint" else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {
             k: res[k].tolist()
-            for k in ("outcome", "timeout", "length", "reward", "seat", "agent_suicide", "opp_suicide")
+            for k in ("outcome", "timeout", "length", "reward", "seat", "agent_suicide", "opp_suicide", "agent_kill")
         },
         "config": OmegaConf.to_container(cfg, resolve=True),
         "command": " ".join(["python -m pomrl.evaluate"] + sys.argv[1:]),
@@ -336,7 +382,7 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
     s = summ
     print(
         f"losses by suicide: {s['L_by_suicide']}/{s['L']}; wins by the opponent's suicide: "
-        f"{s['W_by_opp_suicide']}/{s['W']}; "
+        f"{s['W_by_opp_suicide']}/{s['W']}, by a kill: {s['W_by_kill']}/{s['W']}; "
         f"ties: {s['tie_double_death']} double deaths, {s['tie_timeout']} timeouts; "
         f"seat 0 W/L/T {s['by_seat']['0']['W']}/{s['by_seat']['0']['L']}/{s['by_seat']['0']['T']}, "
         f"seat 1 W/L/T {s['by_seat']['1']['W']}/{s['by_seat']['1']['L']}/{s['by_seat']['1']['T']}; "

@@ -1,7 +1,9 @@
 """Learning curves like the paper's figures: ``python -m pomrl.plot run=<sweep dir>`` (``make plot RUN=...``).
 
 Finds every ``metrics.csv`` under ``run``; runs whose paths differ only in their ``seed=...`` folder are seeds of
-one variant. For each variant the curve is the mean over seeds (bold line) with the standard deviation as a shaded
+one variant. Any column can be drawn (``metric=train/kill_rate``, ``metric=eval/greedy_reward_mean``, ...): the
+rows where it is empty (NaN; e.g. the training columns of an evaluation row, or ``eval/...`` of a training row)
+are skipped. For each variant the curve is the mean over seeds (bold line) with the standard deviation as a shaded
 band, against frames and against wall time, each seed interpolated onto a common grid up to the shortest seed's
 end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the plot was drawn from) into ``out``, and
 prints (and writes as ``final.csv``) a table of each variant's last logged value: mean and std over seeds.
@@ -139,7 +141,9 @@ def plot(
             for g, m, sd in zip(grid, mean, std):
                 table.append({"variant": label, "x": x, "value": g, "mean": m, "std": sd, "seeds": n})
     if not table:
-        raise ValueError(f"metric: no run under {root} has the columns {metric!r}, 'frames' and 'wall_s'")
+        raise ValueError(
+            f"metric: no run under {root} has 2 or more logged values of {metric!r} (with 'frames' and 'wall_s')"
+        )
     for ax in axes:
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
@@ -159,7 +163,8 @@ def plot(
 USAGE = """usage: python -m pomrl.plot run=DIR [metric=COLUMN] [smooth=N] [points=N] [out=DIR] [title=TEXT]
 
   run     a sweep directory (multirun/...) or a run directory holding */metrics.csv (required)
-  metric  the CSV column to plot (default train/reward_mean: the model-free workers' mean episodic reward)
+  metric  the CSV column to plot (default train/reward_mean: the model-free workers' mean episodic reward;
+          any column of metrics.csv, e.g. train/kill_rate, adam/conv1, eval/greedy_reward_mean; empty cells skipped)
   smooth  moving-average window over log rows before aggregating (default 1 = none)
   points  grid points for aggregating seeds (default 200)
   out     output directory (default RUN/plots)
