@@ -16,6 +16,7 @@ EXP ?=
 RUN ?=
 CKPT ?=
 GIF ?=
+NAME ?=
 ARGS ?=
 OVR = $(if $(opp),opp=$(opp)) $(if $(k),k=$(k)) $(if $(rollouts),rollouts=$(rollouts)) $(if $(seed),seed=$(seed))
 
@@ -64,6 +65,9 @@ sweep: $(STAMP) ## run a paper figure's sweep: make sweep EXP=fig3a
 plot: $(STAMP) ## plot a sweep: make plot RUN=multirun/...
 	$(PY) -m pomrl.plot run=$(RUN) $(ARGS)
 
+ship: $(STAMP) ## ship a run's policy as models/NAME.pt + model card: make ship RUN=runs/... NAME=pi_a3c_static
+	$(PY) -m pomrl.ship $(RUN) $(NAME) $(ARGS)
+
 play: $(STAMP) ## watch a game: make play CKPT=path/to/checkpoint [GIF=game.gif]
 	$(PY) -m pomrl.play $(if $(CKPT),agent=checkpoint ckpt=$(CKPT)) $(if $(GIF),gif=$(GIF)) $(OVR) $(ARGS)
 
@@ -74,4 +78,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot ship play clean clean-numba

@@ -27,6 +27,10 @@ stats_window: 100         # episodes per group (train/, demo/) behind the window
 log_every_s: 10           # seconds between metrics.csv rows (and status lines)
 checkpoint_every_s: 120   # seconds between last.pt writes (and one at the end; final.pt at a clean end)
 progress: auto            # tqdm bar on stderr: auto (only on a terminal) | true | false (status lines instead)
+eval_games: 200           # games of the run's evaluation vs its own opponent, in its env mode (eval.json); 0 = none
+eval_every_s: 0           # seconds between evaluations while training (0 = only at the end: finished or Ctrl-C)
+eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's convention; training boards never use it)
+eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws)
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
 
 env:

@@ -115,6 +115,8 @@ def hydra_main(dcfg: DictConfig) -> None:
             f"(last {cfg['stats_window']} episodes); run dir {run_dir}",
             file=stream,
         )
+        for line in result.eval_lines or []:  # the evaluation (eval.json): the greedy `eval: ...` line last
+            print(line, file=stream, flush=True)
     if result.status == "failed":
         sys.exit(1)
     if result.status == "interrupted":

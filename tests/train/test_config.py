@@ -38,6 +38,12 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["algo.lr=0"], "algo.lr must be > 0"),
         (["env.num_envs=0"], "env.num_envs must be >= 1"),
         (["model.activation=gelu"], "unknown model.activation"),
+        (["eval_games=-1"], "eval_games must be >= 0"),
+        (["eval_every_s=-5"], "eval_every_s must be >= 0"),
+        (["eval_seed=-1"], "eval_seed must be >= 0"),
+        (["eval_modes=[greedy,argmax]"], "eval_modes: unknown policy mode 'argmax'"),
+        (["eval_modes=[]"], "eval_modes must be a non-empty list"),
+        (["eval_modes=[sample,sample]"], "eval_modes must be a non-empty list of distinct"),
     ],
 )
 def test_bad_values_raise_one_line_value_errors(overrides, message):
@@ -59,6 +65,7 @@ def test_resume_differences_ignore_budgets_only():
     b = copy.deepcopy(a)
     b["total_frames"] = a["total_frames"] * 2
     b["time_limit_s"] = 60
+    b.update(eval_games=8, eval_every_s=30, eval_seed=5, eval_modes=["sample"])  # reporting: may change too
     assert config_differences(a, b) == []
     b["algo"]["lr"] = 1e-3
     b["k"] = 0

@@ -1,21 +1,26 @@
-"""Multi-process runs: a tiny PI-A3C run writes its CSV and checkpoints, a resume continues it, a failing worker
-stops the run with its traceback, SIGINT stops it cleanly with a checkpoint."""
+"""Multi-process runs: a tiny PI-A3C run writes its CSV, checkpoints and evaluation (eval.json, equal to
+``python -m pomrl.evaluate`` on the run dir), ships as a model, a resume continues it, a failing worker stops
+the run with its traceback, SIGINT stops it cleanly with a checkpoint and an evaluation."""
 
 from __future__ import annotations
 
 import csv
+import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import torch
 from train_helpers import TINY, compose_cfg, failing_env_factory, train_cli
 
 from pomrl.a3c.metrics import COLUMNS, read_metrics
 from pomrl.checkpoint import load_checkpoint
+from pomrl.evaluate import last_line
 
 
 def csv_rows(path):
@@ -25,13 +30,20 @@ def csv_rows(path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """One tiny PI-A3C run (2 workers, rank 0 a demonstrator) to 2,000 frames; returns its directory."""
+    """One tiny PI-A3C run (2 workers, rank 0 a demonstrator) to 2,000 frames, evaluated on 8 games per policy
+    mode at the end; returns its directory."""
     root = tmp_path_factory.mktemp("tiny")
     run = root / "run"
-    p = train_cli([*TINY, "total_frames=2000", f"hydra.run.dir={run}"], root)
+    p = train_cli([*TINY, "total_frames=2000", "eval_games=8", f"hydra.run.dir={run}"], root, timeout=300)
     assert p.returncode == 0, p.stderr
     assert "pomrl.train: finished" in p.stderr
+    (run / "stderr.txt").write_text(p.stderr)
     return run
+
+
+def training_rows(m):
+    """The rows written by the training loop (evaluation rows have no fps)."""
+    return np.isfinite(m["fps"])
 
 
 @pytest.mark.slow
@@ -47,13 +59,70 @@ def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
     assert m["train/frames"][-1] > 0 and m["demo/frames"][-1] > 0  # both kinds of worker pushed updates
     assert m["train/frames"][-1] + m["demo/frames"][-1] == m["frames"][-1]
     assert m["train/episodes"][-1] > 0  # random play against Static ends games quickly (suicides)
-    assert (m["train/win_rate"] + m["train/loss_rate"] + m["train/tie_rate"])[-1] == pytest.approx(1.0)
+    tr = training_rows(m)
+    assert (m["train/win_rate"] + m["train/loss_rate"] + m["train/tie_rate"])[tr][-1] == pytest.approx(1.0)
+    assert 0 <= m["train/kill_rate"][tr][-1] <= m["train/win_rate"][tr][-1] + m["train/tie_rate"][tr][-1]
+    assert 0 < m["train/bomb_rate"][tr][-1] < 1 and 0 < m["demo/policy_bomb_prob"][tr][-1] < 1
+    # terminal rewards in [-1, 1]: the discounted return is the final reward shrunk by gamma^(T-1)
+    assert abs(m["train/discounted_return"][tr][-1]) <= 1.0
+    assert all(np.isfinite(m[f"adam/{n}"][tr]).any() for n in ("conv1", "conv4", "dense", "policy", "value"))
     ck = load_checkpoint(run / "last.pt")
     final = load_checkpoint(run / "final.pt")
     assert ck["counters"]["frames"] == final["counters"]["frames"] == int(m["frames"][-1])
     steps = {float(s["step"]) for s in ck["optimizer"]["state"].values()}
     assert len(steps) == 1 and 0 < steps.pop() <= ck["counters"]["updates"]  # Hogwild may lose a few increments
     assert ck["config"]["k"] == 1 and ck["config"]["demo"]["rollouts"] == 4
+
+
+@pytest.mark.slow
+def test_run_evaluation_equals_pomrl_evaluate_on_the_run_dir(tiny_run):
+    """eval.json (both modes) == python -m pomrl.evaluate agent=checkpoint ckpt=RUN_DIR with its own command;
+    the train output ends with the sampled and then the greedy contract line; one eval row in metrics.csv."""
+    run = tiny_run
+    ev = json.loads((run / "eval.json").read_text())
+    assert ev["final"] and ev["checkpoint"] == "final.pt" and ev["games"] == 8 and ev["seed"] == 0
+    assert ev["frames"] == load_checkpoint(run / "final.pt")["counters"]["frames"]
+    assert ev["opp"] == "static" and (ev["start_mode"], ev["tie_mode"]) == ("random_corners", "paper")
+    assert len(ev["history"]) == 1 and ev["history"][0]["greedy"] == ev["greedy"]
+    lines = (run / "stderr.txt").read_text().strip().splitlines()
+    assert lines[-1] == last_line(ev["greedy"]) and lines[-2] == last_line(ev["sample"], "eval (sample)")
+    m = read_metrics(run / "metrics.csv")
+    assert m["eval/greedy_reward_mean"][-1] == pytest.approx(ev["greedy"]["mean_reward"], abs=1e-5)
+    assert m["eval/sample_ci_hi"][-1] == pytest.approx(ev["sample"]["ci95"][1], abs=1e-5)
+    assert np.isfinite(m["eval/greedy_win_rate"]).sum() == 1 and np.isnan(m["train/reward_mean"][-1])
+    for mode in ("greedy", "sample"):
+        cmd = shlex.split(ev[mode]["command"])
+        assert cmd[:3] == ["python", "-m", "pomrl.evaluate"] and f"ckpt={run}" in cmd
+        out = run.parent / f"evaluate_{mode}"
+        p = subprocess.run(
+            [sys.executable, *cmd[1:], f"hydra.run.dir={out}"], capture_output=True, text=True, timeout=300
+        )
+        assert p.returncode == 0, p.stderr
+        rep = json.loads((out / "eval.json").read_text())["summary"]
+        for k in ("W", "L", "T", "mean_reward", "ci95", "kills", "suicides", "mean_length", "by_seat"):
+            assert rep[k] == ev[mode][k], (mode, k)
+        assert p.stdout.strip().splitlines()[-1] == last_line(ev[mode])
+
+
+@pytest.mark.slow
+def test_ship_writes_a_small_model_and_its_card(tiny_run, tmp_path):
+    from pomrl.checkpoint import load_policy
+    from pomrl.ship import ship
+
+    card = json.loads(ship(tiny_run, "pi_a3c_static", tmp_path / "models", log=lambda msg: None).read_text())
+    pt = tmp_path / "models" / "pi_a3c_static.pt"
+    assert pt.stat().st_size < (tiny_run / "final.pt").stat().st_size / 2  # no optimiser state
+    assert card["eval"]["played_by"] == "the training run (eval.json)"
+    ev = json.loads((tiny_run / "eval.json").read_text())
+    assert card["eval"]["greedy"]["W"] == ev["greedy"]["W"] and card["frames"] == ev["frames"]
+    assert f"ckpt={pt}" in card["eval"]["greedy"]["command"]
+    assert "pomrl/train.py" in card["train_command"] and "total_frames=2000" in card["train_command"]
+    assert card["metrics_last_row"]["frames"] <= card["frames"] and "train/reward_mean" in card["metrics_last_row"]
+    assert card["config"]["k"] == 1 and card["algo"] == "pi_a3c" and card["opp"] == "static"
+    policy = load_policy(pt)
+    assert policy is not None
+    with pytest.raises(ValueError, match="a shipped model"):
+        load_checkpoint(pt)  # not resumable
 
 
 @pytest.mark.slow
@@ -64,7 +133,7 @@ def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_
     ck = load_checkpoint(run / "last.pt")
     frames1 = ck["counters"]["frames"]
     # resume: counters continue, the CSV is appended (one header), the model starts from the checkpoint
-    p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], run.parent)
+    p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], run.parent, timeout=300)
     assert p.returncode == 0, p.stderr
     rows2 = csv_rows(run / "metrics.csv")
     assert rows2[: len(rows)] == rows and sum(r == COLUMNS for r in rows2) == 1
@@ -77,6 +146,8 @@ def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_
     assert ck2["counters"]["frames"] >= 4000 and ck2["counters"]["segment"] == 1
     assert ck2["counters"]["updates"] > ck["counters"]["updates"]
     assert any(not torch.equal(ck["model"][k], ck2["model"][k]) for k in ck["model"])
+    ev = json.loads((run / "eval.json").read_text())  # the resumed run's evaluation joins the history
+    assert len(ev["history"]) == 2 and ev["frames"] == ck2["counters"]["frames"] > ev["history"][0]["frames"]
 
     # a resume whose config differs is refused (one line, exit 2), nothing appended
     p = train_cli([*TINY, "total_frames=6000", "algo.lr=0.01", f"resume={run}"], run.parent)
@@ -132,6 +203,8 @@ def test_sigint_stops_workers_and_writes_a_final_checkpoint(tmp_path):
             proc.kill()
     assert proc.returncode == 130, err
     assert "interrupted; checkpoint written" in err and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("eval: W/L/T = ")  # the interrupted run was evaluated
+    assert json.loads((run / "eval.json").read_text())["final"]
     ck = load_checkpoint(run / "final.pt")
     assert ck["counters"]["frames"] > 0
     assert load_checkpoint(run / "last.pt")["counters"]["frames"] == ck["counters"]["frames"]

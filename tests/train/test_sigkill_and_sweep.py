@@ -85,6 +85,7 @@ def test_two_cell_sweep_through_the_local_launcher_makes_a_plot(tmp_path):
         "rollouts=4",
         "algo.t_max=5",
         "log_every_s=1",
+        "eval_games=2",
         f"hydra.sweep.dir={sweep}",
     ]
     p = subprocess.run(
@@ -96,7 +97,7 @@ def test_two_cell_sweep_through_the_local_launcher_makes_a_plot(tmp_path):
     assert len(cells) == 2 and cells[0].endswith("variant=a3c") and cells[1].endswith("variant=pi_a3c_r75")
     for c in cells:
         run = sweep / c / "seed=0"
-        assert {"config.yaml", "metrics.csv", "train.log", "final.pt"} <= {f.name for f in run.iterdir()}
+        assert {"config.yaml", "metrics.csv", "train.log", "final.pt", "eval.json"} <= {f.name for f in run.iterdir()}
     q = subprocess.run([sys.executable, "-m", "pomrl.plot", f"run={sweep}"], capture_output=True, text=True)
     assert q.returncode == 0, q.stderr
     assert (sweep / "plots" / "curves.png").stat().st_size > 10_000

@@ -8,7 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-#: a tiny run: 2 worker processes (rank 0 a demonstrator with 4 rollouts), 4 games each, 5-step windows
+#: a tiny run: 2 worker processes (rank 0 a demonstrator with 4 rollouts), 4 games each, 5-step windows, an
+#: end-of-run evaluation of 4 games per policy mode
 TINY = [
     "workers=2",
     "k=1",
@@ -18,6 +19,7 @@ TINY = [
     "log_every_s=1",
     "checkpoint_every_s=2",
     "progress=false",
+    "eval_games=4",
 ]
 
 

@@ -21,6 +21,10 @@ RESUME_MUTABLE = {
     "progress",
     "logger",
     "stats_window",
+    "eval_games",
+    "eval_every_s",
+    "eval_seed",
+    "eval_modes",
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
@@ -69,6 +73,7 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _int(cfg, "stats_window", 1, "")
     if cfg.get("progress") not in ("auto", True, False):
         raise ValueError(f"progress must be auto | true | false, got {cfg.get('progress')!r}")
+    _check_eval(cfg)
     if cfg.get("start_method", "spawn") not in ("spawn", "fork", "forkserver"):
         raise ValueError(f"start_method must be spawn | fork | forkserver, got {cfg.get('start_method')!r}")
 
@@ -123,6 +128,22 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
             raise ValueError(
                 "logger=tensorboard needs the tensorboard package (pip install 'pomrl[tensorboard]')"
             ) from None
+
+
+def _check_eval(cfg: Mapping[str, Any]) -> None:
+    """The evaluation keys: ``eval_games`` >= 0, ``eval_every_s`` >= 0, ``eval_seed`` >= 0, ``eval_modes`` a
+    non-empty list of distinct greedy | sample (missing keys: no evaluation)."""
+    if cfg.get("eval_games") is None:
+        return
+    _int(cfg, "eval_games", 0, "")
+    _num(cfg, "eval_every_s", 0.0, "")
+    _int(cfg, "eval_seed", 0, "")
+    modes = cfg.get("eval_modes")
+    if not isinstance(modes, list | tuple) or not modes or len(set(modes)) != len(modes):
+        raise ValueError(f"eval_modes must be a non-empty list of distinct greedy | sample, got {modes!r}")
+    for m in modes:
+        if m not in ("greedy", "sample"):
+            raise ValueError(f"eval_modes: unknown policy mode {m!r}; expected greedy | sample")
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:

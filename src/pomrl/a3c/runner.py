@@ -8,12 +8,24 @@ every ``checkpoint_every_s``. It stops on the frame budget (the workers stop the
 budget, a worker failure (its traceback is printed; never a hang: a worker that dies without a word is noticed
 from its exit code) or SIGINT / SIGTERM (the workers ignore SIGINT; the parent raises the stop flag, joins
 them and writes the final checkpoint; a second signal terminates them at once).
+
+Evaluation protocol (``eval_games`` > 0): at the end of a run that finished or was interrupted (not one that
+failed), and every ``eval_every_s`` while the workers run, the parent plays ``eval_games`` games of the current
+weights against the run's own opponent in the run's env mode, for each of ``eval_modes`` (greedy, sample), with
+the batched evaluation of :mod:`pomrl.a3c.checkpoint_agent` and ``pomrl.evaluate``'s seed convention
+(``eval_seed``; the training games are drawn from SeedSequence-hashed worker seeds, never from it, so the
+evaluation boards are unseen). Each evaluation appends an ``eval/...`` row to ``metrics.csv`` and rewrites
+``eval.json`` (the latest at the top level, every one under ``history``); the end-of-run evaluation is of the
+weights in ``final.pt`` and its ``command`` (``python -m pomrl.evaluate agent=checkpoint ckpt=RUN_DIR ...``)
+gives the same numbers.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing as mp
+import os
 import queue as queue_mod
 import signal
 import sys
@@ -30,11 +42,12 @@ from ..checkpoint import FINAL, LAST, save_checkpoint
 from ..models import make_actor_critic
 from .demo_replay import make_demo_replay
 from .factories import make_demonstrator, make_worker_env
-from .metrics import CSVWriter, Metrics
+from .metrics import CSVWriter, Metrics, adam_step_sizes, layer_parameters, metric_columns
 from .shared import SharedAdam, make_counters
-from .worker import WorkerSpec, run_worker
+from .worker import WorkerSpec, run_worker, worker_stream_seeds
 
 METRICS_FILE = "metrics.csv"
+EVAL_FILE = "eval.json"
 JOIN_TIMEOUT_S = 60.0
 
 
@@ -50,6 +63,8 @@ class RunResult:
     run_dir: Path
     error: str | None = None
     last_row: dict[str, float] | None = None
+    evaluation: dict[str, Any] | None = None  # the end-of-run evaluation (eval.json's latest entry), if any
+    eval_lines: list[str] | None = None  # its report lines, the greedy ``eval: ...`` contract line last
 
 
 def worker_seeds(seed: int, segment: int, workers: int) -> list[int]:
@@ -109,7 +124,8 @@ def status_line(row: dict[str, float]) -> str:
         f"[{row['wall_s']:.0f}s] frames {int(row['frames']):,} ({_fmt(row['fps'], ',.0f')}/s)",
         f"episodes {int(row['episodes']):,}",
         f"train reward {_fmt(row['train/reward_mean'])} win {_fmt(row['train/win_rate'])}"
-        f" suicide {_fmt(row['train/suicide_rate'])}",
+        f" suicide {_fmt(row['train/suicide_rate'])} kill {_fmt(row['train/kill_rate'])}"
+        f" bomb {_fmt(row['train/bomb_rate'], '.3f')}",
     ]
     if not math.isnan(row["demo/frames"]) and row["demo/frames"] > 0:
         parts.append(f"demo reward {_fmt(row['demo/reward_mean'])} imitation {_fmt(row['demo/loss_imitation'], '.3f')}")
@@ -168,9 +184,16 @@ def run_training(
         )
         for r in range(workers)
     ]
-    metrics = Metrics(int(cfg["stats_window"]))
+    eval_games = int(cfg.get("eval_games") or 0)
+    eval_seed = int(cfg.get("eval_seed") or 0)
+    if eval_games and any(int(s) == eval_seed for w in seeds for s in worker_stream_seeds(w)):  # unseen boards
+        raise ValueError(f"eval_seed={eval_seed} is one of this segment's worker stream seeds; pick another")
+    layers = layer_parameters(model)
+    columns = metric_columns(layers)
+    metrics = Metrics(int(cfg["stats_window"]), columns)
     metrics.load_state(start.get("metrics", {}))
-    csv_out = CSVWriter(run_dir / METRICS_FILE)
+    csv_out = CSVWriter(run_dir / METRICS_FILE, columns)
+
     tb = None
     if cfg["logger"]["backend"] == "tensorboard":
         from torchrl.record.loggers.tensorboard import TensorboardLogger
@@ -199,6 +222,7 @@ def run_training(
             },
             "config": cfg,
             "rng": {"torch": torch.get_rng_state(), "seed": int(cfg["seed"]), "segment": segment},
+            "kind": "train",
         }
 
     bar = None
@@ -262,12 +286,10 @@ def run_training(
             return None
         fps = (frames - last["frames"]) / max(now - last["t"], 1e-9)
         last.update(t=now, frames=frames)
-        row = metrics.row(frames, counters.episodes.value, counters.updates.value, wall(), round(fps, 1))
+        adam = adam_step_sizes(optimizer, layers)
+        row = metrics.row(frames, counters.episodes.value, counters.updates.value, wall(), round(fps, 1), adam)
         csv_out.write(row)
-        if tb is not None:
-            for key, v in row.items():
-                if key != "frames" and not (isinstance(v, float) and math.isnan(v)):
-                    tb.log_scalar(key, v, step=frames)
+        log_tb(row)
         if bar is not None:
             bar.update(frames - bar.n)
             bar.set_postfix_str(
@@ -279,6 +301,36 @@ def run_training(
             print(status_line(row), file=stream, flush=True)
         return row
 
+    def log_tb(row: dict[str, float]) -> None:
+        if tb is not None:
+            for key, v in row.items():
+                if key != "frames" and not (isinstance(v, float) and math.isnan(v)):
+                    tb.log_scalar(key, v, step=int(row["frames"]))
+
+    history = _read_eval_history(run_dir / EVAL_FILE)
+
+    def evaluate_now(stop: Callable[[], bool], final: bool) -> dict[str, Any] | None:
+        """Evaluate the current weights (see the module docstring); write the eval row and eval.json."""
+        at = {
+            "frames": counters.frames.value,
+            "episodes": counters.episodes.value,
+            "updates": counters.updates.value,
+            "wall_s": round(wall(), 3),
+        }
+        weights = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        entry = run_evaluation(cfg, weights, stop, run_dir if final else None)
+        if entry is None:
+            return None
+        entry = {**at, **entry}
+        history.append(entry)
+        _write_json(run_dir / EVAL_FILE, {**entry, "history": history})
+        row = metrics.eval_row(at, {m: entry[m] for m in entry["modes"]})
+        csv_out.write(row)
+        log_tb(row)
+        return entry
+
+    eval_every = float(cfg.get("eval_every_s") or 0)
+    next_eval = time.monotonic() + eval_every
     status = "finished"
     next_log = time.monotonic() + float(cfg["log_every_s"])
     next_ckpt = time.monotonic() + float(cfg["checkpoint_every_s"])
@@ -314,6 +366,11 @@ def run_training(
             if now >= next_ckpt:
                 save_checkpoint(run_dir / LAST, payload())
                 next_ckpt = now + float(cfg["checkpoint_every_s"])
+            if eval_games and eval_every > 0 and now >= next_eval:
+                entry = evaluate_now(lambda: signals.count > 0, final=False)  # the workers keep running
+                if entry is not None:
+                    print(f"[{entry['wall_s']:.0f}s] {eval_summary_line(entry)}", file=stream, flush=True)
+                next_eval = time.monotonic() + eval_every
     finally:
         counters.stop.set()
         deadline = time.monotonic() + JOIN_TIMEOUT_S
@@ -336,10 +393,13 @@ def run_training(
 
     if last_row is None or counters.frames.value != last["frames"]:
         last_row = log_row(force=last_row is None)
-    csv_out.close()
     save_checkpoint(run_dir / LAST, payload())
+    evaluation, eval_lines = None, None
     if status != "failed":
         save_checkpoint(run_dir / FINAL, payload())
+        if eval_games:
+            evaluation, eval_lines = _final_evaluation(evaluate_now, stream)
+    csv_out.close()
     if tb is not None:
         tb.experiment.flush()
     if error is not None:
@@ -357,4 +417,85 @@ def run_training(
         run_dir=run_dir,
         error=error,
         last_row=last_row,
+        evaluation=evaluation,
+        eval_lines=eval_lines,
     )
+
+
+def run_evaluation(
+    cfg: dict[str, Any], weights: dict[str, torch.Tensor], stop: Callable[[], bool], run_dir: Path | None
+) -> dict[str, Any] | None:
+    """One evaluation of ``weights`` under the run config ``cfg`` (its ``eval_*`` keys, opponent and env mode):
+    the protocol fields and ``{mode: summary}`` per mode (each with ``command``, the ``pomrl.evaluate`` call that
+    plays the same games on ``run_dir``'s checkpoint; None for a periodic evaluation, whose weights are not
+    kept). None when ``stop()`` interrupted it."""
+    from .checkpoint_agent import eval_command, evaluate_weights
+
+    games, seed, modes = int(cfg["eval_games"]), int(cfg.get("eval_seed") or 0), list(cfg["eval_modes"])
+    opp, env = cfg["opp"]["name"], cfg["env"]
+    sm, tm = env.get("start_mode", "random_corners"), env.get("tie_mode", "paper")
+    t0 = time.monotonic()
+    results = evaluate_weights(weights, cfg["model"], opp, games, seed, sm, tm, modes, stop)
+    if results is None:
+        return None
+    for mode, summary in results.items():
+        summary["command"] = eval_command(str(run_dir), opp, games, seed, sm, tm, mode) if run_dir else None
+    return {
+        "final": run_dir is not None,
+        "checkpoint": FINAL if run_dir is not None else None,
+        "opp": opp,
+        "games": games,
+        "seed": seed,
+        "start_mode": sm,
+        "tie_mode": tm,
+        "modes": modes,
+        **results,
+        "eval_s": round(time.monotonic() - t0, 3),
+    }
+
+
+def eval_summary_line(entry: dict[str, Any]) -> str:
+    """One line with every mode of an evaluation entry (periodic evaluations' status line)."""
+    parts = []
+    for mode in entry["modes"]:
+        s = entry[mode]
+        parts.append(f"{mode} W/L/T {s['W']}/{s['L']}/{s['T']} reward {s['mean_reward']:.3f}")
+    return f"eval ({entry['games']} games vs {entry['opp']}, {entry['eval_s']:.0f} s): " + ", ".join(parts)
+
+
+def eval_lines_of(entry: dict[str, Any]) -> list[str]:
+    """The end-of-run report: ``eval (sample): ...`` then the greedy contract line ``eval: W/L/T = ...`` last."""
+    from ..evaluate import last_line
+
+    order = [m for m in entry["modes"] if m != "greedy"] + (["greedy"] if "greedy" in entry["modes"] else [])
+    return [last_line(entry[m], "eval" if m == "greedy" else f"eval ({m})") for m in order]
+
+
+def _final_evaluation(evaluate_now, stream) -> tuple[dict[str, Any] | None, list[str] | None]:
+    """The end-of-run evaluation with SIGINT / SIGTERM caught: a signal skips it (one line says so)."""
+    signals = _Signals()
+    signals.install()
+    print("pomrl.train: evaluating the final weights (Ctrl-C skips it)", file=stream, flush=True)
+    try:
+        entry = evaluate_now(lambda: signals.count > 0, final=True)
+    finally:
+        signals.restore()
+    if entry is None:
+        print("pomrl.train: evaluation skipped (signal)", file=stream, flush=True)
+        return None, None
+    return entry, eval_lines_of(entry)
+
+
+def _read_eval_history(path: Path) -> list[dict[str, Any]]:
+    """The earlier evaluations of a resumed run (``eval.json``'s ``history``; none if absent or unreadable)."""
+    try:
+        return list(json.loads(path.read_text()).get("history", []))
+    except (OSError, ValueError, AttributeError):
+        return []
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as JSON atomically (temp file + ``os.replace``)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)

@@ -60,6 +60,11 @@ class WorkerSpec:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+def worker_stream_seeds(seed: int) -> np.ndarray:
+    """A worker's torch, env and demonstrator seeds (uint32 [3]) from its worker seed."""
+    return np.random.SeedSequence(seed).generate_state(3)
+
+
 def sync_local(local: nn.Module, shared: nn.Module) -> None:
     """Copy the global (shared) weights into the local model."""
     with torch.no_grad():
@@ -163,7 +168,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     cfg = spec.cfg
     algo = cfg["algo"]
     torch.set_num_threads(int(cfg.get("threads_per_worker", 1)))
-    seeds = np.random.SeedSequence(spec.seed).generate_state(3)
+    seeds = worker_stream_seeds(spec.seed)
     torch.manual_seed(int(seeds[0]))
     num_envs = int(cfg["env"]["num_envs"])
     env = spec.env_factory(cfg, num_envs, int(seeds[1]))
