@@ -41,6 +41,7 @@ def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tupl
         "log_every_s=2",
         "checkpoint_every_s=100000",
         "progress=false",
+        "eval_games=0",  # no end-of-run evaluation: only training is timed
         *overrides,
     )
     validate_train_config(cfg)
