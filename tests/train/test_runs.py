@@ -208,3 +208,22 @@ def test_sigint_stops_workers_and_writes_a_final_checkpoint(tmp_path):
     ck = load_checkpoint(run / "final.pt")
     assert ck["counters"]["frames"] > 0
     assert load_checkpoint(run / "last.pt")["counters"]["frames"] == ck["counters"]["frames"]
+
+
+@pytest.mark.slow
+def test_periodic_evaluations_keep_the_run_going_and_join_the_history(tmp_path):
+    from pomrl.a3c.runner import run_training
+
+    cfg = compose_cfg(*TINY, "workers=1", "k=0", "total_frames=0", "time_limit_s=40", "eval_every_s=3", "eval_games=2")
+    res = run_training(cfg, tmp_path, stream=open(os.devnull, "w"))
+    assert res.status == "finished", res.error
+    ev = json.loads((tmp_path / "eval.json").read_text())
+    hist = ev["history"]
+    assert len(hist) >= 2 and ev["final"] and hist[-1]["frames"] == ev["frames"] == res.frames
+    assert not any(h["final"] or h["greedy"]["command"] for h in hist[:-1])  # periodic: weights not kept
+    assert all(a["frames"] <= b["frames"] for a, b in zip(hist, hist[1:])) and hist[0]["frames"] < res.frames
+    m = read_metrics(tmp_path / "metrics.csv")
+    rows = np.isfinite(m["eval/greedy_reward_mean"])
+    assert rows.sum() == len(hist) and training_rows(m)[~rows].all()
+    assert m["frames"][rows].tolist() == [h["frames"] for h in hist]
+    assert res.eval_lines[-1].startswith("eval: W/L/T = ") and res.evaluation["frames"] == res.frames
