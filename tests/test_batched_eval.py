@@ -100,3 +100,14 @@ def test_find_checkpoint_prefers_final_and_errors_in_one_line(ckpt_dir, tmp_path
         with pytest.raises(ValueError, match=needle) as e:
             find_checkpoint(bad)
         assert "\n" not in str(e.value)
+
+
+def test_checkpoint_agent_bad_ckpt_or_mode_is_one_line(tmp_path):
+    for overrides, needle in (
+        ([f"ckpt={tmp_path / 'missing'}"], "no such file or run directory"),
+        ([f"ckpt={tmp_path}"], "neither final.pt nor last.pt"),
+        ([f"ckpt={tmp_path}", "policy_mode=argmax"], "policy_mode must be greedy | sample"),
+    ):
+        with pytest.raises(ValueError, match=needle) as e:
+            ev.make_agent("checkpoint", _compose("agent=checkpoint", *overrides))
+        assert "\n" not in str(e.value)
