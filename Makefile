@@ -7,13 +7,15 @@ PY := $(VENV)/bin/python
 TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
-# paper aliases and run knobs (empty = the config's default)
+# paper aliases and run knobs (empty = the config's default); `make train` trains conf/variant/$(variant).yaml
+variant ?= fast_static
 opp ?=
 k ?=
 rollouts ?=
 seed ?=
 EXP ?=
 RUN ?=
+RESUME ?=
 CKPT ?=
 GIF ?=
 NAME ?=
@@ -53,14 +55,14 @@ conformance: $(STAMP) ## replay the bundled reference traces through the simulat
 	$(PY) -m pomrl.sim.conformance $$(ls tests/data/*.jsonl.gz | grep -v decisions)
 	$(PY) -m pomrl.agents.conformance tests/data/simple_agent_decisions.jsonl.gz
 
-train: $(STAMP) ## train (A3C / PI-A3C): make train opp=static k=3 [rollouts=75 seed=1 ARGS="..."]
-	$(PY) -m pomrl.train $(OVR) $(ARGS)
+train: $(STAMP) ## train the recipe (variant=fast_static, 15 min): make train [opp=simple k=1 seed=1 variant=paper_pi_a3c_r75 ARGS="..."]
+	$(PY) -m pomrl.train variant=$(variant) $(OVR) $(ARGS)
 
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
 
-sweep: $(STAMP) ## run a paper figure's sweep: make sweep EXP=fig3a
-	$(PY) -m pomrl.train -m +experiment=$(EXP) $(ARGS)
+sweep: $(STAMP) ## run a paper figure's sweep: make sweep EXP=fig3a [RESUME=multirun/fig3a/<time>]
+	$(PY) -m pomrl.train -m +experiment=$(EXP) $(if $(RESUME),hydra.sweep.dir=$(RESUME) resume=auto) $(ARGS)
 
 plot: $(STAMP) ## plot a sweep: make plot RUN=multirun/...
 	$(PY) -m pomrl.plot run=$(RUN) $(ARGS)

@@ -22,7 +22,8 @@ workers: ${pomrl_default_workers:${k}}  # worker processes; default max(2, k + 1
                           # model-free worker: `make train k=3` runs 4); paper: 24 workers, 1 game each
 total_frames: 2000000     # stop after this many env frames, all workers and games (0 = no frame limit)
 time_limit_s: 0           # stop after this wall time in seconds, resumed time included (0 = no limit)
-resume: null              # a run directory: continue it (last.pt; counters go on, metrics.csv is appended)
+resume: null              # a run directory: continue it (last.pt; counters go on, metrics.csv is appended); auto (in a
+                          # sweep: make sweep RESUME=...): continue this job's own dir, skip it if its budget is spent
 stats_window: 100         # episodes per group (train/, demo/) behind the windowed reward and rates
 log_every_s: 10           # seconds between metrics.csv rows (and status lines)
 checkpoint_every_s: 120   # seconds between last.pt writes (and one at the end; final.pt at a clean end)

@@ -16,6 +16,8 @@ opponent_model: random      # how agent=mcts simulates the opponent in its searc
 rollout_opponent_model: null  # the opponent model in the rollouts only (null: as opponent_model)
 ckpt: null                  # agent=checkpoint: a checkpoint / models/<name>.pt file, or a run dir (its final.pt, else last.pt)
 policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sample (softmax draw from the game's stream)
+action_filter: null         # agent=checkpoint: null = the network's own model.action_filter | none | safe (override,
+                            # e.g. action_filter=none plays a policy trained with the safe-action filter without it)
 log_every: 10               # progress line on stderr every this many games (0: none)
 
 hydra:

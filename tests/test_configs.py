@@ -36,8 +36,8 @@ def test_experiment_presets_compose_with_every_cell(exp):
         c = _compose([f"+experiment={exp}", f"variant={v}", "seed=2"])
         assert c.seed == 2 and c.time_limit_s > 0 and c.k <= c.workers
         assert c.opp.name == {"fig3a": "static"}.get(exp, "simple")
-        assert c.algo.name == ("a3c" if v == "a3c" else "pi_a3c")
-        assert (c.k == 0) == (v == "a3c")
+        assert c.algo.name == ("a3c" if v == "a3c" else "pi_a3c")  # the families' A3C is pi_a3c with k = 0
+        assert (c.k == 0) == (v == "a3c" or (v.endswith("_a3c") and "_pi_" not in v))
 
 
 def test_variants_set_what_their_names_say():
@@ -78,3 +78,24 @@ def test_every_config_key_has_a_comment():
             if "#" not in line:
                 missing.append(f"{p.relative_to(CONF)}:{n}: {s}")
     assert not missing, "\n".join(missing)
+
+
+def test_the_families_differ_only_where_their_files_say():
+    """paper_*: the paper's hyperparameters and the k / 24 demonstrator share; fast_*: the recipe."""
+    from omegaconf import OmegaConf
+
+    paper = OmegaConf.to_container(_compose(["variant=paper_pi_a3c_r75"]), resolve=True)
+    assert paper["algo"]["lr"] == 1e-4 and paper["algo"]["gamma"] == 0.999 and paper["algo"]["demo_share"] == 1 / 24
+    assert paper["model"]["action_filter"] == "none" and paper["demo"]["opponent_model"] == "random"
+    assert OmegaConf.to_container(_compose(["variant=paper_pi_a3c_k6"]), resolve=True)["algo"]["demo_share"] == 0.25
+    fast = OmegaConf.to_container(_compose(["variant=fast_pi_r150", "opp=simple"]), resolve=True)
+    assert fast["rollouts"] == 150 and fast["model"]["action_filter"] == "safe"
+    assert fast["demo"]["opponent_model"] == "simple"  # the recipe's demonstrator models the real opponent
+
+
+def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():
+    c = _compose(["variant=fast_static"])
+    assert c.opp.name == "static" and 0 < c.time_limit_s <= 900 and c.k == 0
+    c = _compose(["variant=fast_static", "opp=simple", "k=3"])
+    assert c.opp.name == "simple" and c.k == 3 and c.workers == 4
+    assert _compose(["variant=fast_simple"]).opp.name == "simple"

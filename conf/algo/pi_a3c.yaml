@@ -9,6 +9,8 @@ entropy_coeff: 0.01       # lambda_H, weight of the entropy bonus; paper: 0.01
 imitation_coeff: 1.0      # lambda_PI, weight of -log pi(a_MCTS|s) on demonstrator workers; paper: 1
 critic_loss: l2           # l2 | l1 | smooth_l1; paper: l2 (squared advantage)
 a3c_loss_on_demo: true    # demonstrator trajectories also feed the A3C terms (off-policy: MCTS chose); paper: true
+demo_share: 0.0           # 0 = off; else the demonstrators' loss is scaled so their pushes weigh this share of all pushes
+                          # (w = s(1-f)/(f(1-s)), f = their share of updates, w <= 1); 1/24 = the paper's 1 of 24 workers
 imitation_target: action  # action (paper: -log pi(a_MCTS|s)) | visits (root visit distribution) | values (softmax(Q))
 imitation_temperature: 1.0  # T of the soft targets: visits^(1/T), softmax(Q/T); 0 = argmax; unused by action
 demo_replay: 0            # 0 = off (paper) | N: every worker replays the demonstrators' last N (obs, planner action)

@@ -1,11 +1,12 @@
 # @package _global_
-# Paper Figure 3a: vs Static, A3C vs PI-A3C with one demonstrator at 75 and 150 rollouts, 3 seeds.
-# Budget on this 2-core machine: each run 3 minutes of wall time (2 workers x 16 games), runs one after the other.
+# Paper Figure 3a: vs Static: A3C, PI-A3C 75, PI-A3C 150 rollouts, for the paper family (paper_*) and the recipe (fast_*), 3 seeds.
+# Budget on this 2-core machine: 20 minutes of wall time per run (2 workers x 32 games), one run after the other;
+# one family: make sweep EXP=fig3a ARGS="variant=fast_a3c,fast_pi_r75,fast_pi_r150"
 # make sweep EXP=fig3a        (on a cluster: make sweep EXP=fig3a ARGS="hydra/launcher=slurm time_limit_s=43200")
 defaults:
   - override /opp: static
 exp_name: fig3a              # the sweep directory is multirun/fig3a/<time>
-time_limit_s: 180             # wall time per run, seconds (the paper compares methods at equal wall time)
+time_limit_s: 1200            # wall time per run, seconds (the paper compares methods at equal wall time)
 total_frames: 0           # no frame limit
 progress: false           # status lines instead of a bar (sweep logs)
 hydra:
@@ -19,5 +20,5 @@ hydra:
         exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, hydra/launcher]
   sweeper:
     params:
-      variant: a3c,pi_a3c_r75,pi_a3c_r150
+      variant: paper_a3c,paper_pi_a3c_r75,paper_pi_a3c_r150,fast_a3c,fast_pi_r75,fast_pi_r150
       seed: 0,1,2

@@ -1,11 +1,11 @@
 # @package _global_
-# Paper Figure 3b: vs Rule-based (SimpleAgent), A3C vs PI-A3C with one demonstrator at 75 and 150 rollouts, 3 seeds.
-# Budget on this 2-core machine: each run 3 minutes of wall time (2 workers x 16 games), runs one after the other.
+# Paper Figure 3b: vs Rule-based (SimpleAgent): A3C, PI-A3C 75, PI-A3C 150 rollouts, paper family and recipe, 3 seeds.
+# Budget on this 2-core machine: 10 minutes of wall time per run (2 workers x 32 games), one run after the other
 # make sweep EXP=fig3b        (on a cluster: make sweep EXP=fig3b ARGS="hydra/launcher=slurm time_limit_s=43200")
 defaults:
   - override /opp: simple
 exp_name: fig3b              # the sweep directory is multirun/fig3b/<time>
-time_limit_s: 180             # wall time per run, seconds (the paper compares methods at equal wall time)
+time_limit_s: 600            # wall time per run, seconds (the paper compares methods at equal wall time)
 total_frames: 0           # no frame limit
 progress: false           # status lines instead of a bar (sweep logs)
 hydra:
@@ -19,5 +19,5 @@ hydra:
         exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, hydra/launcher]
   sweeper:
     params:
-      variant: a3c,pi_a3c_r75,pi_a3c_r150
+      variant: paper_a3c,paper_pi_a3c_r75,paper_pi_a3c_r150,fast_a3c,fast_pi_r75,fast_pi_r150
       seed: 0,1,2

@@ -3,4 +3,4 @@
 algo:
   name: pi_a3c            # planner imitation on workers 0..k-1
 k: 1                      # demonstrator workers
-rollouts: 150              # MCTS rollouts per demonstrator move
+rollouts: 150             # MCTS rollouts per demonstrator move

@@ -113,15 +113,24 @@ class CheckpointPolicy:
     tracker, so a caller needs no reset call; :meth:`reset` forces it. Row ``i`` of a call is slot ``i`` unless
     ``slots`` names the slots of the rows (a batched evaluation passes only its games still running).
     ``greedy=True`` takes the most likely action, else actions are sampled with the policy's own seeded
-    generator. The forward pass runs with
+    generator. ``masked`` / ``safe``: the network's ``model.masked_actions`` / ``model.action_filter == "safe"``
+    inputs, computed here from the state (the safe-action mask of :mod:`pomrl.agents.safe_random`). The forward
+    pass runs with
     ``threads`` torch threads (1 by default: at a few games per call extra threads only contend; measured
     1.1 ms vs 35 ms per B=1 call with 2 threads on a busy 2-core machine).
     """
 
     def __init__(
-        self, model: torch.nn.Module, greedy: bool = True, seed: int = 0, masked: bool = False, threads: int = 1
+        self,
+        model: torch.nn.Module,
+        greedy: bool = True,
+        seed: int = 0,
+        masked: bool = False,
+        threads: int = 1,
+        safe: bool = False,
     ) -> None:
         self.model = model.eval()
+        self.safe = safe
         self.threads = threads
         self.policy = model.get_policy_operator()
         self.greedy = greedy
@@ -192,6 +201,13 @@ class CheckpointPolicy:
             mask = np.zeros((n, 6), dtype=np.bool_)
             action_mask_batch(states, seats, mask)
             data["action_mask"] = torch.from_numpy(mask)
+        if self.safe:
+            from .agents.memory import MEMORY_SIZE
+            from .agents.safe_random import safe_action_mask_batch
+
+            safe = np.zeros((n, 6), dtype=np.bool_)
+            safe_action_mask_batch(states, seats, np.zeros(MEMORY_SIZE, dtype=np.int16), safe)
+            data["safe_mask"] = torch.from_numpy(safe)
         threads = torch.get_num_threads()
         torch.set_num_threads(self.threads)  # small batches are latency-bound: more threads only contend
         try:
@@ -201,15 +217,22 @@ class CheckpointPolicy:
         return torch.softmax(logits, -1)
 
 
-def load_policy(ckpt_path: str | os.PathLike, greedy: bool = True, seed: int = 0) -> CheckpointPolicy:
+def load_policy(
+    ckpt_path: str | os.PathLike, greedy: bool = True, seed: int = 0, action_filter: str | None = None
+) -> CheckpointPolicy:
     """The policy stored in a training checkpoint or a shipped model (a file, or a run directory: its
     ``final.pt`` if present, else its ``last.pt``; :func:`find_checkpoint`).
 
     Returns a :class:`CheckpointPolicy`: ``policy(states, seats) -> actions`` (numpy), with features and the
-    opponent tracker handled inside (new games are detected from the states' step counts).
+    opponent tracker handled inside (new games are detected from the states' step counts). ``action_filter``
+    (``none`` | ``safe``) overrides the network's own ``model.action_filter`` (None keeps it), e.g. to play a
+    policy trained with the safe-action filter without it.
     """
     data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
-    return policy_from_weights(data["model"], data["config"].get("model", {}), greedy=greedy, seed=seed)
+    model_cfg = dict(data["config"].get("model", {}))
+    if action_filter is not None:
+        model_cfg["action_filter"] = action_filter
+    return policy_from_weights(data["model"], model_cfg, greedy=greedy, seed=seed)
 
 
 def policy_from_weights(
@@ -221,4 +244,10 @@ def policy_from_weights(
 
     model = make_actor_critic(model_cfg)
     model.load_state_dict(state_dict)
-    return CheckpointPolicy(model, greedy=greedy, seed=seed, masked=bool(model_cfg.get("masked_actions", False)))
+    return CheckpointPolicy(
+        model,
+        greedy=greedy,
+        seed=seed,
+        masked=bool(model_cfg.get("masked_actions", False)),
+        safe=model_cfg.get("action_filter", "none") == "safe",
+    )

@@ -366,6 +366,7 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "rollout_opponent_model": agent.search.rollout_opponent if cfg.agent == "mcts" else None,
         "ckpt": str(agent.ckpt) if cfg.agent == "checkpoint" else None,
         "policy_mode": ("sample" if agent.sample else "greedy") if cfg.agent == "checkpoint" else None,
+        "action_filter": ("safe" if agent.policy.safe else "none") if cfg.agent == "checkpoint" else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {

@@ -22,11 +22,21 @@ from omegaconf import DictConfig, OmegaConf
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 GROUPS = ("env", "opp", "demo", "algo", "model", "logger", "variant")
 INT_KEYS = ("total_frames", "workers", "k", "rollouts", "seed", "stats_window")
+AUTO = "auto"  # resume=auto: a sweep job continues its own run dir (make sweep EXP=... RESUME=<sweep dir>)
 
 
 def _run_dir(resume: Any, default: str) -> str:
-    """Hydra's run dir: the resumed run's own directory, else the default pattern."""
-    return str(resume) if resume not in (None, "", "null", "None") else default
+    """Hydra's run dir: the resumed run's own directory, else the default pattern (also for ``resume=auto``, which
+    only means something in a sweep, whose jobs use ``hydra.sweep.dir``)."""
+    return str(resume) if resume not in (None, "", "null", "None", AUTO) else default
+
+
+PAPER_WORKERS = 24  # the paper's A3C workers (24 CPU cores)
+
+
+def _paper_share(k: Any) -> float:
+    """The paper's demonstrator share of the gradient pushes: k of its 24 workers (conf/variant/paper.yaml)."""
+    return int(k) / PAPER_WORKERS
 
 
 def _default_workers(k: Any) -> int:
@@ -36,6 +46,32 @@ def _default_workers(k: Any) -> int:
 
 OmegaConf.register_new_resolver("pomrl_run_dir", _run_dir, replace=True)
 OmegaConf.register_new_resolver("pomrl_default_workers", _default_workers, replace=True)
+OmegaConf.register_new_resolver("pomrl_paper_share", _paper_share, replace=True)
+
+
+def budget_spent(counters: dict[str, Any], cfg: dict[str, Any]) -> str | None:
+    """Why a run with these checkpoint ``counters`` has spent the budget of ``cfg`` (None if it has not)."""
+    frames, wall = int(counters.get("frames", 0)), float(counters.get("wall_s", 0.0))
+    if int(cfg.get("total_frames") or 0) > 0 and frames >= int(cfg["total_frames"]):
+        return f"its budget is spent ({frames:,} of total_frames={int(cfg['total_frames']):,} frames)"
+    if float(cfg.get("time_limit_s") or 0) > 0 and wall >= float(cfg["time_limit_s"]):
+        return f"its budget is spent ({wall:.0f} s of time_limit_s={float(cfg['time_limit_s']):.0f})"
+    return None
+
+
+def auto_resume(cfg: dict[str, Any], run_dir: Path) -> str | None:
+    """``resume=auto`` (a resumed sweep): set ``cfg["resume"]`` to ``run_dir`` when it holds a checkpoint whose
+    budget is not spent, to None when it holds none (a fresh run); returns the reason to skip the job when its
+    budget is spent (its results stay as they are)."""
+    from .checkpoint import LAST, load_checkpoint
+
+    cfg["resume"] = None
+    if not (run_dir / LAST).is_file():
+        return None
+    spent = budget_spent(load_checkpoint(run_dir / LAST)["counters"], cfg)
+    if spent is None:
+        cfg["resume"] = str(run_dir)
+    return spent
 
 
 class ConfigError(ValueError):
@@ -89,6 +125,11 @@ def hydra_main(dcfg: DictConfig) -> None:
     made_by_hydra = not any(run_dir.iterdir())  # Hydra creates the run dir before calling us
     try:
         cfg = normalise(OmegaConf.to_container(dcfg, resolve=True))
+        if cfg.get("resume") == AUTO:
+            spent = auto_resume(cfg, run_dir)
+            if spent:
+                print(f"pomrl.train: skipping {run_dir}: {spent}", file=sys.stderr)
+                return
         validate_train_config(cfg)
         if cfg.get("resume") and made_by_hydra:
             raise ValueError(f"resume={cfg['resume']}: no such run directory")

@@ -99,3 +99,40 @@ def test_tensorboard_logger_needs_its_package():
             validate_train_config(cfg)
     else:
         validate_train_config(cfg)
+
+
+def test_demo_share_weight_keeps_the_target_share():
+    from pomrl.a3c.shared import demo_share_weight
+
+    assert demo_share_weight(0.0, 0.3) == 1.0  # off
+    assert demo_share_weight(1 / 24, 0.0) == 1.0  # before any update
+    assert demo_share_weight(0.5, 0.1) == 1.0  # already below the target: never up-weighted
+    for f in (0.1, 0.31, 0.5):
+        w = demo_share_weight(1 / 24, f)
+        assert w < 1 and abs(w * f / (w * f + 1 - f) - 1 / 24) < 1e-12
+
+
+def test_demo_share_is_validated():
+    import pytest
+    from train_helpers import compose_cfg
+
+    from pomrl.a3c.config import validate_train_config
+
+    cfg = compose_cfg("algo.demo_share=1.5")
+    with pytest.raises(ValueError, match=r"algo.demo_share must be a number in \[0, 1\)"):
+        validate_train_config(cfg)
+
+
+def test_auto_resume_continues_an_unfinished_run_and_skips_a_spent_one(tmp_path):
+    from pomrl.checkpoint import save_checkpoint
+    from pomrl.train import auto_resume
+
+    cfg = {"resume": "auto", "total_frames": 0, "time_limit_s": 100}
+    assert auto_resume(dict(cfg), tmp_path) is None  # no checkpoint: a fresh run
+    payload = {"model": {}, "optimizer": {}, "config": {}, "counters": {"frames": 10, "wall_s": 50.0}}
+    save_checkpoint(tmp_path / "last.pt", payload)
+    c = dict(cfg)
+    assert auto_resume(c, tmp_path) is None and c["resume"] == str(tmp_path)
+    save_checkpoint(tmp_path / "last.pt", {**payload, "counters": {"frames": 10, "wall_s": 101.0}})
+    c = dict(cfg)
+    assert "budget is spent" in auto_resume(c, tmp_path) and c["resume"] is None

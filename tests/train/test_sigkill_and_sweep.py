@@ -102,3 +102,23 @@ def test_two_cell_sweep_through_the_local_launcher_makes_a_plot(tmp_path):
     assert q.returncode == 0, q.stderr
     assert (sweep / "plots" / "curves.png").stat().st_size > 10_000
     assert "variant=a3c | 1 |" in q.stdout and "variant=pi_a3c_r75 | 1 |" in q.stdout
+
+    # make sweep EXP=... RESUME=<sweep dir>: finished runs are skipped and left as they are ...
+    runs = [sweep / c / "seed=0" for c in cells]
+    before = [(r / "metrics.csv").read_bytes() for r in runs]
+    again = [a for a in args if a != "hydra/launcher=local"] + ["resume=auto"]
+    p = subprocess.run(
+        [sys.executable, "-m", "pomrl.train", *again], cwd=REPO, capture_output=True, text=True, timeout=600
+    )
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert p.stderr.count("skipping") == 2 and "its budget is spent" in p.stderr
+    assert [(r / "metrics.csv").read_bytes() for r in runs] == before
+    # ... and with a larger budget every run continues from its checkpoint (counters go on)
+    more = [a if not a.startswith("total_frames=") else "total_frames=3000" for a in again]
+    p = subprocess.run(
+        [sys.executable, "-m", "pomrl.train", *more], cwd=REPO, capture_output=True, text=True, timeout=600
+    )
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    for r in runs:
+        frames = read_metrics(r / "metrics.csv")["frames"]
+        assert frames[-1] >= 3000 and load_checkpoint(r / "last.pt")["counters"]["segment"] == 1

@@ -48,10 +48,10 @@ class CheckpointAgent:
     """``reset(seat, rng)`` / ``act(state) -> int`` around :class:`pomrl.checkpoint.CheckpointPolicy`, plus
     ``play_games`` (all games at once, :func:`play_policy_batched`)."""
 
-    def __init__(self, ckpt: str, sample: bool = False) -> None:
+    def __init__(self, ckpt: str, sample: bool = False, action_filter: str | None = None) -> None:
         self.name = "checkpoint"
         self.ckpt = ckpt
-        self.policy = load_policy(ckpt, greedy=not sample)
+        self.policy = load_policy(ckpt, greedy=not sample, action_filter=action_filter)
         self.sample = sample
         self.seat = 0
         self.rng = np.zeros(1, dtype=np.uint64)
@@ -221,7 +221,10 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     mode = cfg.get("policy_mode", "greedy")
     if mode not in POLICY_MODES:
         raise ValueError(f"policy_mode must be greedy | sample, got {mode!r}")
-    return CheckpointAgent(str(ckpt), sample=mode == "sample")
+    action_filter = cfg.get("action_filter", None)
+    if action_filter not in (None, "none", "safe"):
+        raise ValueError(f"action_filter must be null | none | safe, got {action_filter!r}")
+    return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter)
 
 
 def _register() -> None:

@@ -109,6 +109,9 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     if replay_options(algo)["demo_replay"] > 0 and k == 0:
         raise ValueError(f"algo.demo_replay={algo['demo_replay']} replays demonstrations but k=0: use k >= 1")
     _int(algo, "t_max", 1, "algo.")
+    share = algo.get("demo_share", 0.0)
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0.0 <= share < 1.0:
+        raise ValueError(f"algo.demo_share must be a number in [0, 1), got {share!r}")
     _num(algo, "lr", 0.0, "algo.", strict=True)
     _num(algo, "adam_eps", 0.0, "algo.", strict=True)
     _num(algo, "weight_decay", 0.0, "algo.")

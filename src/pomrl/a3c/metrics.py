@@ -42,6 +42,7 @@ TRAIN_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "replay_loss"
 DEMO_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "imitation", "imitation_agreement")
 DEMO_LOSSES += ("imitation_target_entropy", "replay_loss", "replay_agreement", "replay_fill")
 DEMO_LOSSES += ("planner_share", "rollouts_mean", "rollouts_p90", "opp_model_acc")  # mcts research options
+DEMO_LOSSES += ("demo_weight",)  # algo.demo_share
 
 #: the columns an evaluation row carries besides ``eval/...`` (cumulative counters; the rest is empty)
 COUNTER_COLUMNS = (

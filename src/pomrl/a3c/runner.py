@@ -167,7 +167,9 @@ def run_training(
             torch.set_rng_state(resume_ckpt["rng"]["torch"])
 
     ctx = mp.get_context(cfg.get("start_method", "spawn"))
-    counters = make_counters(ctx, int(start["frames"]), int(start["episodes"]), int(start["updates"]))
+    counters = make_counters(
+        ctx, int(start["frames"]), int(start["episodes"]), int(start["updates"]), int(start.get("demo_updates", 0))
+    )
     msgs = ctx.Queue()
     lock = ctx.Lock() if algo.get("lock_updates") else None
     seeds = worker_seeds(int(cfg["seed"]), segment, workers)
@@ -216,6 +218,7 @@ def run_training(
                 "frames": counters.frames.value,
                 "episodes": counters.episodes.value,
                 "updates": counters.updates.value,
+                "demo_updates": counters.demo_updates.value,
                 "wall_s": wall(),
                 "segment": segment,
                 "metrics": metrics.state(),

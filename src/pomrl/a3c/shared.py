@@ -45,15 +45,17 @@ class SharedAdam(torch.optim.Adam):
 @dataclass
 class SharedCounters:
     """Global counters across processes: env frames (learner steps, all games, all workers), finished episodes,
-    optimiser updates, and the stop flag the parent raises."""
+    optimiser updates (and those of the demonstrator workers, ``demo_updates``), and the stop flag the parent
+    raises."""
 
     frames: Any
     episodes: Any
     updates: Any
     stop: Any
+    demo_updates: Any = None
 
-    def add(self, frames: int, episodes: int, updates: int = 1) -> int:
-        """Add to the counters; returns the new frame count."""
+    def add(self, frames: int, episodes: int, updates: int = 1, demo: bool = False) -> int:
+        """Add to the counters (``demo``: the updates were a demonstrator's); returns the new frame count."""
         with self.frames.get_lock():
             self.frames.value += frames
             total = self.frames.value
@@ -62,17 +64,39 @@ class SharedCounters:
                 self.episodes.value += episodes
         with self.updates.get_lock():
             self.updates.value += updates
+        if demo and self.demo_updates is not None:
+            with self.demo_updates.get_lock():
+                self.demo_updates.value += updates
         return total
 
+    def demo_fraction(self) -> float:
+        """The demonstrators' fraction of all updates so far (0 before the first update)."""
+        if self.demo_updates is None or self.updates.value <= 0:
+            return 0.0
+        return self.demo_updates.value / self.updates.value
 
-def make_counters(ctx: mp.context.BaseContext, frames: int = 0, episodes: int = 0, updates: int = 0):
+
+def make_counters(
+    ctx: mp.context.BaseContext, frames: int = 0, episodes: int = 0, updates: int = 0, demo_updates: int = 0
+):
     """Counters (64-bit ``mp.Value``) starting at the given values (a resumed run continues its counts)."""
     return SharedCounters(
         frames=ctx.Value("q", frames),
         episodes=ctx.Value("q", episodes),
         updates=ctx.Value("q", updates),
         stop=ctx.Event(),
+        demo_updates=ctx.Value("q", demo_updates),
     )
+
+
+def demo_share_weight(target: float, fraction: float) -> float:
+    """The weight of a demonstrator's loss that makes the demonstrators' pushes weigh ``target`` of all pushes
+    when they make ``fraction`` of the updates: ``w f / (w f + 1 - f) = target``, i.e.
+    ``w = target (1 - f) / (f (1 - target))``, capped at 1 (a demonstrator is never up-weighted); 1 when
+    ``target`` is 0 (the rule is off) or before any update."""
+    if target <= 0 or fraction <= 0:
+        return 1.0
+    return min(1.0, target * (1.0 - fraction) / (fraction * (1.0 - target)))
 
 
 def share_model(model: nn.Module) -> nn.Module:

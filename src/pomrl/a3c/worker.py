@@ -37,7 +37,7 @@ from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from ..models import ActingPolicy, make_actor_critic
 from ..objectives import a3c_loss, loss_options, make_a3c_losses
 from ..sim.constants import BOMB_ACTION
-from .shared import SharedCounters, push_gradients
+from .shared import SharedCounters, demo_share_weight, push_gradients
 
 STEP_KEYS = ["observation", "action"]
 NEXT_KEYS = ["observation", "reward", "done", "terminated", "truncated", "episode_reward", "outcome", "suicide"]
@@ -184,6 +184,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
         behaviour = ActingPolicy(model, masked=masked, safe=safe)
     window_logs = getattr(behaviour, "window_logs", None)  # the demonstrator's own figures of a window
     t_max = int(algo["t_max"])
+    demo_share = float(algo.get("demo_share", 0.0) or 0.0)
     total_frames = int(cfg["total_frames"])
     max_norm = algo.get("max_grad_norm")
     extra = behaviour.window_keys() if hasattr(behaviour, "window_keys") else ((), ())
@@ -213,6 +214,9 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                     replay.write(batch, losses.imitation.tensor_keys.mask)
                 replay_batch, replay_w = replay.minibatch(counters.frames.value)
             loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w)
+            if spec.is_demo and demo_share > 0:  # algo.demo_share: the paper's demonstrator share on few workers
+                logs["demo_weight"] = demo_share_weight(demo_share, counters.demo_fraction())
+                loss = loss * logs["demo_weight"]
             if window_logs is not None:
                 logs.update(window_logs(batch))
             if replay is not None:
@@ -225,7 +229,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 push_gradients(model, shared_model)
                 optimizer.step()
             records = episodes.records(batch)
-            frames = counters.add(batch.numel(), len(records))
+            frames = counters.add(batch.numel(), len(records), demo=spec.is_demo)
             logs["cpu_s"] = time.process_time()
             logs["bombs"] = int((batch.get("action") == BOMB_ACTION).sum())  # the behaviour actions
             queue.put(("update", spec.rank, (spec.is_demo, batch.numel(), logs, records)))

@@ -1,0 +1,7 @@
+# @package _global_
+# PI-A3C, 6 demonstrators at 150 rollouts (Figure 3c), with the recipe (conf/variant/recipe.yaml)
+defaults:
+  - recipe
+  - _self_
+k: 6                      # demonstrator workers
+rollouts: 150             # MCTS rollouts per demonstrator move

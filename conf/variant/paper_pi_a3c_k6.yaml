@@ -1,0 +1,7 @@
+# @package _global_
+# PI-A3C, 6 demonstrators at 150 rollouts (Figure 3c), with the paper's setting (conf/variant/paper.yaml)
+defaults:
+  - paper
+  - _self_
+k: 6                      # demonstrator workers
+rollouts: 150             # MCTS rollouts per demonstrator move
