@@ -17,7 +17,7 @@ hydra:
   job:
     config:
       override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, hydra/launcher]
+        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: paper_a3c,paper_pi_a3c_r75,paper_pi_a3c_r150,fast_a3c,fast_pi_r75,fast_pi_r150

@@ -19,7 +19,7 @@ hydra:
   job:
     config:
       override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, hydra/launcher]
+        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: fast_pi_r150,fast_pi_k3,fast_pi_k6
