@@ -17,8 +17,19 @@ import numpy as np
 
 from pomrl.agents import MEMORY_SIZE
 from pomrl.agents.draws import make_tape
-from pomrl.agents.safe_random import safe_random_act
-from pomrl.sim.constants import A_ALIVE, A_BLAST, A_KICK, AGENT_FIELDS, OFF_AGENTS, OFF_NBOMBS, OFF_NFLAMES, OFF_STEP, START_RANDOM_CORNERS
+from pomrl.agents.safe_random import safe_action_mask, safe_action_mask_batch, safe_random_act
+from pomrl.sim.ascii import parse
+from pomrl.sim.constants import (
+    A_ALIVE,
+    A_BLAST,
+    A_KICK,
+    AGENT_FIELDS,
+    OFF_AGENTS,
+    OFF_NBOMBS,
+    OFF_NFLAMES,
+    OFF_STEP,
+    START_RANDOM_CORNERS,
+)
 from pomrl.sim.core import is_done, new_state, step
 from pomrl.sim.generate import reset
 from pomrl.sim.rng import make_rng
@@ -97,3 +108,70 @@ def test_safe_random_unchanged_by_the_refactor():
 if __name__ == "__main__":
     BASELINE.write_bytes(gzip.compress(json.dumps(record(baseline_states())).encode()))
     print(f"wrote {BASELINE}")
+
+
+def _mask(s, seat=0):
+    out = np.zeros(6, dtype=np.bool_)
+    safe_action_mask(s, seat, np.zeros(MEMORY_SIZE, dtype=np.int16), out)
+    return {a for a in range(6) if out[a]}
+
+
+def test_never_masks_every_action():
+    base = json.loads(gzip.decompress(BASELINE.read_bytes()))
+    states = baseline_states(base["n"])
+    out = np.zeros((len(states), 6), dtype=np.bool_)
+    for seat in (0, 1):
+        safe_action_mask_batch(states, np.full(len(states), seat), np.zeros(MEMORY_SIZE, dtype=np.int16), out)
+        assert out.any(axis=1).all()
+        bits = out @ (1 << np.arange(6))
+        assert bits.tolist() == base["masks"][seat::2]  # the mask is safe_random's candidate list
+    # boxed in by rigid walls on a bomb about to explode: nothing is safe, and every first step is deadly
+    boxed = parse("""
+        # # # . . . . .
+        # 0 # . . . . .
+        # # # . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+        agent0 pos=1,1
+        bomb 1,1 owner=0 life=1 blast=2
+    """)
+    assert _mask(boxed) == set(range(6))  # the last resort: all six
+
+
+def test_never_steps_into_flames_and_leaves_a_blast_with_an_escape():
+    flames = parse("""
+        . . . . . . . .
+        . . . . . . . .
+        . . . f . . . .
+        . . f 0 f . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+    """)
+    assert _mask(flames) == {0, 2, 5}  # Stop, Down, Bomb (it can still walk away from its bomb, down)
+    blast = parse("""
+        . . . . . . . .
+        . . . . . . . .
+        . . . # . . . .
+        . . . 0 b . . .
+        . . . # . . . .
+        . . . . . . . .
+        . . . . . . . .
+        . . . . . . . 1
+        bomb 3,4 owner=1 life=2 blast=3
+    """)
+    assert _mask(blast) == {3}  # in the bomb's row with walls above and below: only Left leads out in time
+    # an agent that follows the mask against a standing opponent never dies in 100 steps from either position
+    rng = np.random.default_rng(0)
+    for s0 in (flames, blast):
+        s = s0.copy()
+        for _ in range(100):
+            if is_done(s):
+                break
+            a = int(rng.choice(sorted(_mask(s))))
+            step(s, a, 0)
+            assert s[OFF_AGENTS + A_ALIVE] == 1

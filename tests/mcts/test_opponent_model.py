@@ -17,7 +17,6 @@ from pomrl.mcts.opponent_model import (
     RADIUS,
     SIDE,
     learned_logits_batch,
-    scratch_size,
 )
 from pomrl.sim.ascii import parse
 from pomrl.sim.constants import OFF_NBOMBS, START_RANDOM_CORNERS
@@ -88,7 +87,7 @@ def test_compiled_forward_equals_torch():
     states = played_states(200, seed=1)
     seats = np.arange(200, dtype=np.int64) % 2
     out = np.zeros((200, 6))
-    learned_logits_batch(states, seats, w, np.zeros(scratch_size(16)), out)
+    learned_logits_batch(states, seats, w, out)
     learner = OpponentModelLearner(steps=0)
     with torch.no_grad():
         ref = net(learner.features(states, seats)).double().numpy()
@@ -114,7 +113,7 @@ def test_it_learns_simple_agent_better_than_chance():
     assert acc > majority + 0.25, (acc, majority)
     # the compiled model (the search's weights) predicts the same
     out = np.zeros((500, 6))
-    learned_logits_batch(states[2000:], seats[2000:].astype(np.int64), learner.weights, np.zeros(scratch_size(32)), out)
+    learned_logits_batch(states[2000:], seats[2000:].astype(np.int64), learner.weights, out)
     assert (out.argmax(1) == acts[2000:]).mean() > majority + 0.2
 
 

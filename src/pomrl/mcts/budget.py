@@ -5,8 +5,10 @@ move of a *dangerous* state (:func:`pomrl.mcts.danger.is_danger`) ``ratio`` time
 and keeps the **mean rollouts per move at the target** ``R`` (``demo.rollouts``), so the total planning cost of
 a run is that of the fixed budget. Exactly, per call with the danger flags ``d_1..d_n`` of ``n`` moves:
 
-- ``p``: the share of dangerous moves, an exponential moving average over game-moves (rate ``alpha = 1/256``
-  per move, starting at 0.5), updated after the call: ``p <- (1 - alpha)^n p + (1 - (1 - alpha)^n) mean(d)``;
+- ``p``: the share of dangerous moves so far (0.5 before the first call), updated after the call: the plain mean
+  over all moves for the first ``1 / alpha = 256`` moves, then an exponential moving average over game-moves
+  (rate ``alpha`` per move: ``p <- (1 - alpha)^n p + (1 - (1 - alpha)^n) mean(d)``), so it follows a share that
+  drifts as the policy learns;
 - ``C = R * moves - spent``: the credit, the rollouts owed so far (positive when under budget);
 - ``base = R + C / max(horizon, 2n)`` (``horizon = 100`` moves): the mean this call aims at, with the integral
   correction that pays the credit back over about ``horizon`` moves;
@@ -56,8 +58,11 @@ class AdaptiveBudget:
         np.clip(out, 1, self.cap, out=out)
         self.moves += n
         self.spent += int(out.sum())
-        keep = (1.0 - ALPHA) ** n
-        self.share = keep * self.share + (1.0 - keep) * float(d.mean())
+        if self.moves * ALPHA <= 1.0:
+            self.share += (float(d.sum()) - n * self.share) / self.moves
+        else:
+            keep = (1.0 - ALPHA) ** n
+            self.share = keep * self.share + (1.0 - keep) * float(d.mean())
         return out
 
     @property

@@ -12,9 +12,9 @@ A state is **dangerous** for the player ``seat`` (alive) when either
    the opponent's blast strength + 2 (a bomb laid there covers ``blast - 1`` cells each way, and either player
    can close 1-2 cells before it matters).
 
-Otherwise the state is **quiet**. A dead player is never in danger (it has no move). The test costs one danger
-timeline (about the cost of one safe_random decision without the reachability), well under a microsecond to a
-few microseconds; it uses the timeline only, not safe_random's reachability.
+Otherwise the state is **quiet**. A dead player is never in danger (it has no move). The test costs at most one
+danger timeline (safe_random's decision without the reachability; rule 2 is checked first): 0.6-0.8 µs per state
+measured on mid-game positions of a loaded machine (``is_danger_us`` of ``python -m pomrl.bench --only mcts``).
 
 Used by the demonstrator's ``trigger: danger`` (the planner acts only on dangerous states) and ``budget:
 adaptive`` (dangerous states get more rollouts); see ``docs/mcts.md``.

@@ -14,28 +14,29 @@ from .opponent_model import DEFAULT_HIDDEN, NUM_FEATURES, num_weights, opp_featu
 
 
 class OpponentNet(nn.Module):
-    """The torch twin of the compiled model: ``logits = relu(x @ W1 + b1) @ W2.T + b2`` on dense features
-    ``x [n, NUM_FEATURES]``. ``W1`` is stored ``[F, H]`` (the compiled layout); the output layer starts at zero,
-    so an untrained model is the uniform (random) opponent."""
+    """The torch twin of the compiled model: ``logits = out(relu(hidden(x)))`` on dense features ``x [n,
+    NUM_FEATURES]`` (two ``nn.Linear``; their weights row-major are the compiled layout). The output layer starts
+    at zero, so an untrained model is the uniform (random) opponent."""
 
     def __init__(self, hidden: int = DEFAULT_HIDDEN) -> None:
         super().__init__()
         if isinstance(hidden, bool) or not isinstance(hidden, int) or hidden < 1:
             raise ValueError(f"hidden: expected an integer >= 1, got {hidden!r}")
         self.hidden = hidden
-        self.w1 = nn.Parameter(torch.randn(NUM_FEATURES, hidden) * math.sqrt(2.0 / 60.0))  # ~60 active inputs
-        self.b1 = nn.Parameter(torch.zeros(hidden))
+        self.hidden_layer = nn.Linear(NUM_FEATURES, hidden)
+        nn.init.normal_(self.hidden_layer.weight, std=math.sqrt(2.0 / 50.0))  # about 50 active inputs
+        nn.init.zeros_(self.hidden_layer.bias)
         self.out = nn.Linear(hidden, NUM_ACTIONS)
         nn.init.zeros_(self.out.weight)
         nn.init.zeros_(self.out.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.out(torch.relu(x @ self.w1 + self.b1))
+        return self.out(torch.relu(self.hidden_layer(x)))
 
     @torch.no_grad()
     def write_weights(self, flat: np.ndarray) -> None:
         """Copy the parameters into the flat float32 array ``flat`` (in place; the compiled layout)."""
-        parts = [self.w1, self.b1, self.out.weight, self.out.bias]
+        parts = [self.hidden_layer.weight, self.hidden_layer.bias, self.out.weight, self.out.bias]
         np.copyto(flat, torch.cat([p.detach().reshape(-1) for p in parts]).numpy())
 
     def flat_weights(self) -> np.ndarray:

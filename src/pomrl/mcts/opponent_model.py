@@ -19,12 +19,15 @@ modelled player ``seat`` (the opponent; "the other" is the searcher), on a 7x7 w
 - ``490 + k``, scalars: the player's ammo > 0, its blast strength / 10, can-kick, and the other player's row and
   column offset / 7 (0 when it is dead).
 
-So ``NUM_FEATURES = 495``, at most ``MAX_ACTIVE = 103`` active. **Network**: ``h = relu(x W1 + b1)``, ``logits =
-h W2^T + b2`` (``W1 [F, H]``, ``W2 [6, H]``); actions drawn from ``softmax(logits)``. **Flat layout** of
-``weights`` (float32): ``W1`` row-major ``[F, H]``, ``b1 [H]``, ``W2`` row-major ``[6, H]``, ``b2 [6]``; length
-``H * (F + 7) + 6``, from which the compiled code reads ``H``.
+So ``NUM_FEATURES = 495``, at most ``MAX_ACTIVE = 103`` active (about 50 in play). **Network**: ``h = relu(W1 x +
+b1)``, ``logits = W2 h + b2`` (``W1 [H, F]``, ``W2 [6, H]``: two ``nn.Linear`` layers); actions drawn from
+``softmax(logits)``. **Flat layout** of ``weights`` (float32): ``W1`` row-major ``[H, F]``, ``b1 [H]``, ``W2``
+row-major ``[6, H]``, ``b2 [6]``; length ``H * (F + 7) + 6``, from which the compiled code reads ``H``.
 
-Cost: one action = one feature pass (49 cells, the bombs' blasts) plus ``~(active + 6) * H`` multiply-adds.
+Cost: one action = one feature pass (49 cells, the bombs' blasts) plus ``active * H + 6 * H`` multiply-adds; each
+hidden unit is summed in a register over the active features (no hidden vector is stored). The default ``H = 8``
+predicts SimpleAgent as well as 16 or 32 units did (about 75% on held-out random-play states; 4 units: 68%) at a
+quarter of the cost of 32.
 """
 
 from __future__ import annotations
@@ -74,10 +77,7 @@ OFF_SCALARS = OFF_THREAT + WINDOW
 NUM_SCALARS = 5
 NUM_FEATURES = OFF_SCALARS + NUM_SCALARS
 MAX_ACTIVE = WINDOW + WINDOW + NUM_SCALARS
-DEFAULT_HIDDEN = 32
-#: scratch per game (float64): indices [0, MAX_ACTIVE), values [MAX_ACTIVE, 2 MAX_ACTIVE), logits (6), hidden (H)
-OFF_LOGITS = 2 * MAX_ACTIVE
-OFF_HIDDEN = OFF_LOGITS + NUM_ACTIONS
+DEFAULT_HIDDEN = 8
 
 _ONE = np.uint64(1)
 
@@ -85,11 +85,6 @@ _ONE = np.uint64(1)
 def num_weights(hidden: int) -> int:
     """Length of the flat weight array for ``hidden`` units."""
     return hidden * (NUM_FEATURES + 7) + NUM_ACTIONS
-
-
-def scratch_size(hidden: int) -> int:
-    """Length of one game's float64 scratch row for :func:`learned_act`."""
-    return OFF_HIDDEN + hidden
 
 
 @njit(cache=True)
@@ -175,7 +170,7 @@ def opp_features(s, seat, idx, val):
 def opp_features_dense_batch(states, seats, out):
     """Dense features ``out [B, NUM_FEATURES]`` (float32, zeroed here) of player ``seats[b]`` in ``states[b]``."""
     idx = np.empty(MAX_ACTIVE, dtype=np.int64)
-    val = np.empty(MAX_ACTIVE, dtype=np.float64)
+    val = np.empty(MAX_ACTIVE, dtype=np.float32)
     for b in range(states.shape[0]):
         for f in range(out.shape[1]):
             out[b, f] = 0.0
@@ -184,56 +179,73 @@ def opp_features_dense_batch(states, seats, out):
             out[b, idx[i]] += val[i]
 
 
-@njit(cache=True)
-def learned_logits(s, seat, w, scr):
-    """The model's logits for player ``seat`` in ``s`` into ``scr[OFF_LOGITS : OFF_LOGITS + 6]`` (flat weights
-    ``w``, float64 scratch row ``scr`` of :func:`scratch_size` slots)."""
-    hidden = (w.shape[0] - NUM_ACTIONS) // (NUM_FEATURES + 7)
-    n = opp_features(s, seat, scr[:MAX_ACTIVE], scr[MAX_ACTIVE:OFF_LOGITS])
-    ob1 = NUM_FEATURES * hidden
-    for j in range(hidden):
-        scr[OFF_HIDDEN + j] = w[ob1 + j]
+@njit(cache=True, inline="always")
+def _unit(w, row, bias, idx, val, n):
+    """A hidden unit after the ReLU: ``relu(w[bias] + sum_i val[i] * w[row + idx[i]])`` (its ``W1`` row starts
+    at ``row``, its ``b1`` entry is ``w[bias]``)."""
+    acc = w[bias]
     for i in range(n):
-        row = int(scr[i]) * hidden
-        v = scr[MAX_ACTIVE + i]
-        for j in range(hidden):
-            scr[OFF_HIDDEN + j] += v * w[row + j]
-    ow2 = ob1 + hidden
+        acc += val[i] * w[row + idx[i]]
+    return max(acc, np.float32(0.0))
+
+
+@njit(cache=True)
+def learned_logits6(s, seat, w, idx, val):
+    """The model's 6 logits (a tuple) for player ``seat`` in ``s``: flat weights ``w``, feature scratch ``idx``
+    (int64) / ``val`` (float32) of MAX_ACTIVE slots."""
+    hidden = (w.shape[0] - NUM_ACTIONS) // (NUM_FEATURES + 7)
+    n = opp_features(s, seat, idx, val)
+    ow2 = (NUM_FEATURES + 1) * hidden
     ob2 = ow2 + NUM_ACTIONS * hidden
-    for o in range(NUM_ACTIONS):
-        acc = float(w[ob2 + o])
-        for j in range(hidden):
-            h = scr[OFF_HIDDEN + j]
-            if h > 0.0:
-                acc += h * w[ow2 + o * hidden + j]
-        scr[OFF_LOGITS + o] = acc
+    l0, l1, l2, l3, l4, l5 = w[ob2], w[ob2 + 1], w[ob2 + 2], w[ob2 + 3], w[ob2 + 4], w[ob2 + 5]
+    for j in range(hidden):
+        h = _unit(w, j * NUM_FEATURES, NUM_FEATURES * hidden + j, idx, val, n)
+        if h > 0.0:
+            l0 += h * w[ow2 + j]
+            l1 += h * w[ow2 + hidden + j]
+            l2 += h * w[ow2 + 2 * hidden + j]
+            l3 += h * w[ow2 + 3 * hidden + j]
+            l4 += h * w[ow2 + 4 * hidden + j]
+            l5 += h * w[ow2 + 5 * hidden + j]
+    return l0, l1, l2, l3, l4, l5
 
 
 @njit(cache=True)
-def learned_act(s, seat, w, scr, rng):
+def learned_act(s, seat, w, idx, val, rng):
     """An action of player ``seat`` drawn from the model's softmax (one ``uniform`` from ``rng``)."""
-    learned_logits(s, seat, w, scr)
-    m = scr[OFF_LOGITS]
-    for o in range(1, NUM_ACTIONS):
-        m = max(m, scr[OFF_LOGITS + o])
-    tot = 0.0
-    for o in range(NUM_ACTIONS):
-        e = math.exp(scr[OFF_LOGITS + o] - m)
-        scr[OFF_LOGITS + o] = e
-        tot += e
-    u = uniform(rng) * tot
-    acc = 0.0
-    for o in range(NUM_ACTIONS - 1):
-        acc += scr[OFF_LOGITS + o]
-        if u < acc:
-            return o
-    return NUM_ACTIONS - 1
+    lg = learned_logits6(s, seat, w, idx, val)
+    m = max(max(max(lg[0], lg[1]), max(lg[2], lg[3])), max(lg[4], lg[5]))
+    e0 = math.exp(lg[0] - m)
+    e1 = math.exp(lg[1] - m)
+    e2 = math.exp(lg[2] - m)
+    e3 = math.exp(lg[3] - m)
+    e4 = math.exp(lg[4] - m)
+    e5 = math.exp(lg[5] - m)
+    u = uniform(rng) * (e0 + e1 + e2 + e3 + e4 + e5)
+    acc = e0
+    if u < acc:
+        return 0
+    acc += e1
+    if u < acc:
+        return 1
+    acc += e2
+    if u < acc:
+        return 2
+    acc += e3
+    if u < acc:
+        return 3
+    acc += e4
+    if u < acc:
+        return 4
+    return 5
 
 
 @njit(cache=True)
-def learned_logits_batch(states, seats, w, scr, out):
-    """:func:`learned_logits` for every game into ``out [B, 6]`` (``scr``: one scratch row)."""
+def learned_logits_batch(states, seats, w, out):
+    """:func:`learned_logits6` for every game into ``out [B, 6]``."""
+    idx = np.empty(MAX_ACTIVE, dtype=np.int64)
+    val = np.empty(MAX_ACTIVE, dtype=np.float32)
     for b in range(states.shape[0]):
-        learned_logits(states[b], seats[b], w, scr)
+        lg = learned_logits6(states[b], seats[b], w, idx, val)
         for o in range(NUM_ACTIONS):
-            out[b, o] = scr[OFF_LOGITS + o]
+            out[b, o] = lg[o]

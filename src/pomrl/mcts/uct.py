@@ -43,6 +43,11 @@ Network-biased rollouts (the paper's PI-A3C-NN): see :func:`descend_batch` / :fu
 its leaf, Python evaluates the caller's ``rollout_policy(states, seats) -> probs [n, 6]`` once on all leaf states
 (one batched call per iteration), and a compiled pass runs the rollouts, in which the **searcher's** actions are
 drawn from the leaf's probabilities (the opponent stays uniform), then backpropagates.
+
+Research options (``docs/mcts.md``; the defaults leave every draw as it was): a per-game budget (``budgets [B]``,
+``demo.budget: adaptive``), a root filter (``allowed [B, 6]``: only safe actions at the root, ``action_filter:
+safe``) and a learned opponent model (kind LEARNED: a small network, :mod:`pomrl.mcts.opponent_model`, whose flat
+weights the search reads).
 """
 
 from __future__ import annotations
@@ -59,7 +64,7 @@ from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
 from ..sim.core import WORKSPACE_SIZE, copy_state, is_done, reward, step_ws
 from ..sim.rng import make_rngs, randint, uniform
-from .opponent_model import DEFAULT_HIDDEN, learned_act, num_weights, scratch_size
+from .opponent_model import MAX_ACTIVE, learned_act, num_weights
 
 DEFAULT_DEPTH = 25
 DEFAULT_C = math.sqrt(2.0)
@@ -81,15 +86,15 @@ class SearchWorkspace:
     ``path [B, depth+1]`` (node indices of the current iteration), ``path_len [B]``, ``status [B]`` and
     ``leaf_value [B]`` (the result of the last descent), ``leaf_depth [B]``, ``states [B, S]`` (working
     states), ``sim_ws [B, W]`` (simulator scratch), ``opp_mem [B, M]`` (the opponent model's agent memory),
-    ``opp_scr [B, K]`` (the learned opponent model's float scratch, ``K = scratch_size(hidden)``), ``allowed
+    ``opp_idx [B, A]`` / ``opp_val [B, A]`` (the learned opponent model's feature scratch), ``allowed
     [B, 6]`` (the root actions the search may take; all true unless the safe filter is on), ``budgets [B]`` (the
     iterations of each game's search; ``budget`` is their maximum).
     """
 
-    def __init__(self, batch: int, budget: int, depth: int, hidden: int = DEFAULT_HIDDEN):
+    def __init__(self, batch: int, budget: int, depth: int):
         if batch < 1 or budget < 1 or depth < 1:
             raise ValueError(f"workspace: batch, budget and depth must be >= 1, got {batch}, {budget}, {depth}")
-        self.batch, self.budget, self.depth, self.hidden = int(batch), int(budget), int(depth), int(hidden)
+        self.batch, self.budget, self.depth = int(batch), int(budget), int(depth)
         cap = self.budget + 1
         self.children = np.full((batch, cap, NUM_ACTIONS), -1, dtype=np.int32)
         self.n_children = np.zeros((batch, cap), dtype=np.int8)
@@ -104,13 +109,14 @@ class SearchWorkspace:
         self.states = np.zeros((batch, STATE_SIZE), dtype=np.int16)
         self.sim_ws = np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32)
         self.opp_mem = np.zeros((batch, MEMORY_SIZE), dtype=np.int16)
-        self.opp_scr = np.zeros((batch, scratch_size(self.hidden)), dtype=np.float64)
+        self.opp_idx = np.zeros((batch, MAX_ACTIVE), dtype=np.int64)
+        self.opp_val = np.zeros((batch, MAX_ACTIVE), dtype=np.float32)
         self.allowed = np.ones((batch, NUM_ACTIONS), dtype=np.bool_)
         self.budgets = np.zeros(batch, dtype=np.int64)
 
-    def fits(self, batch: int, budget: int, depth: int, hidden: int = DEFAULT_HIDDEN) -> bool:
+    def fits(self, batch: int, budget: int, depth: int) -> bool:
         """Whether this workspace can hold ``batch`` searches of ``budget`` iterations to ``depth``."""
-        return batch <= self.batch and budget <= self.budget and depth <= self.depth and hidden <= self.hidden
+        return batch <= self.batch and budget <= self.budget and depth <= self.depth
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -118,15 +124,15 @@ class SearchWorkspace:
 
 
 @njit(cache=True, inline="always")
-def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr):
+def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val):
     """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), a draw from the
-    learned model (weights ``opp_net``, scratch ``opp_scr``) for LEARNED, else the agent's."""
+    learned model (weights ``opp_net``, scratch ``opp_idx`` / ``opp_val``) for LEARNED, else the agent's."""
     if opp_kind == RANDOM:
         return randint(rng, NUM_ACTIONS)
     if st[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] == 0:
         return 0
     if opp_kind == LEARNED:
-        return learned_act(st, 1 - seat, opp_net, opp_scr, rng)
+        return learned_act(st, 1 - seat, opp_net, opp_idx, opp_val, rng)
     return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
@@ -166,7 +172,8 @@ def _descend(
     opp_kind,
     opp_mem,
     opp_net,
-    opp_scr,
+    opp_idx,
+    opp_val,
     allowed,
     n_allowed,
 ):
@@ -207,7 +214,7 @@ def _descend(
             value_sum[new] = 0.0
             children[node, a] = new
             n_children[node] = nc + 1
-            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
+            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
             path[plen] = new
             plen += 1
             d += 1
@@ -228,7 +235,7 @@ def _descend(
                 best_u = u
                 best_a = x
         node = children[node, best_a]
-        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
+        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
         path[plen] = node
         plen += 1
         d += 1
@@ -248,11 +255,11 @@ def _sample(probs, rng):
 
 
 @njit(cache=True)
-def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_scr):
+def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_idx, opp_val):
     """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
     while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
-        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_scr), sim_ws)
+        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
         d += 1
         if is_done(st):
             return float(reward(st, seat, tie_mode))
@@ -319,7 +326,8 @@ def search_batch(
     roll_kind,
     opp_mem,
     opp_net,
-    opp_scr,
+    opp_idx,
+    opp_val,
     allowed,
     out_actions,
     out_visits,
@@ -345,7 +353,8 @@ def search_batch(
         sws = sim_ws[b]
         seat = seats[b]
         om = opp_mem[b]
-        osc = opp_scr[b]
+        oix = opp_idx[b]
+        ova = opp_val[b]
         alw = allowed[b]
         n_alw = _count(alw)
         _reset_tree(ch, nch, vis, vs)
@@ -369,12 +378,13 @@ def search_batch(
                 opp_kind,
                 om,
                 opp_net,
-                osc,
+                oix,
+                ova,
                 alw,
                 n_alw,
             )
             if status == LEAF:
-                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om, opp_net, osc)
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om, opp_net, oix, ova)
             _backprop(pth, plen, vis, vs, v)
         out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
 
@@ -410,7 +420,8 @@ def descend_batch(
     opp_kind,
     opp_mem,
     opp_net,
-    opp_scr,
+    opp_idx,
+    opp_val,
     allowed,
     budgets,
     iteration,
@@ -439,7 +450,8 @@ def descend_batch(
             opp_kind,
             opp_mem[b],
             opp_net,
-            opp_scr[b],
+            opp_idx[b],
+            opp_val[b],
             allowed[b],
             _count(allowed[b]),
         )
@@ -469,7 +481,8 @@ def finish_batch(
     opp_kind,
     opp_mem,
     opp_net,
-    opp_scr,
+    opp_idx,
+    opp_val,
 ):
     """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent model's) and backpropagation
     (games with status SKIPPED are left alone)."""
@@ -491,7 +504,8 @@ def finish_batch(
                 opp_kind,
                 opp_mem[b],
                 opp_net,
-                opp_scr[b],
+                opp_idx[b],
+                opp_val[b],
             )
         _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
 
@@ -594,10 +608,9 @@ class UCTSearch:
         self.opponent, self.rollout_opponent = opponent, rollout_opponent
         self.opponent_kind = OPPONENT_MODELS[opponent]
         self.rollout_opponent_kind = OPPONENT_MODELS[rollout_opponent]
-        self.hidden = DEFAULT_HIDDEN
         self.opponent_weights = np.zeros(1, dtype=np.float32)
         if LEARNED in (self.opponent_kind, self.rollout_opponent_kind):
-            self.opponent_weights, self.hidden = _check_weights(opponent_weights)
+            self.opponent_weights = _check_weights(opponent_weights)
         if action_filter not in ACTION_FILTERS:
             raise ValueError(f"action_filter: expected one of {list(ACTION_FILTERS)}, got {action_filter!r}")
         self.action_filter = action_filter
@@ -613,9 +626,9 @@ class UCTSearch:
     def _prepare(self, batch: int, budget: int | None = None) -> SearchWorkspace:
         ws = self.workspace
         budget = self.max_rollouts if budget is None else max(budget, self.max_rollouts)
-        if ws is None or not ws.fits(batch, budget, self.depth, self.hidden):
+        if ws is None or not ws.fits(batch, budget, self.depth):
             size = max(batch, ws.batch if ws else 0)
-            ws = self.workspace = SearchWorkspace(size, max(budget, ws.budget if ws else 0), self.depth, self.hidden)
+            ws = self.workspace = SearchWorkspace(size, max(budget, ws.budget if ws else 0), self.depth)
         if self.rngs.shape[0] < batch:
             fresh = make_rngs(self.seed, batch)
             fresh[: self.rngs.shape[0]] = self.rngs  # keep the streams already in use
@@ -682,7 +695,8 @@ class UCTSearch:
                 self.rollout_opponent_kind,
                 ws.opp_mem,
                 self.opponent_weights,
-                ws.opp_scr,
+                ws.opp_idx,
+                ws.opp_val,
                 ws.allowed,
                 actions,
                 visits,
@@ -719,7 +733,8 @@ class UCTSearch:
                 self.opponent_kind,
                 ws.opp_mem,
                 self.opponent_weights,
-                ws.opp_scr,
+                ws.opp_idx,
+                ws.opp_val,
                 ws.allowed,
                 ws.budgets,
                 it,
@@ -753,19 +768,20 @@ class UCTSearch:
                 self.rollout_opponent_kind,
                 ws.opp_mem,
                 self.opponent_weights,
-                ws.opp_scr,
+                ws.opp_idx,
+                ws.opp_val,
             )
         root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
 
 
-def _check_weights(weights) -> tuple[np.ndarray, int]:
-    """The learned model's flat float32 weights (kept, not copied) and their hidden size; ValueError otherwise."""
+def _check_weights(weights) -> np.ndarray:
+    """The learned model's flat float32 weights (kept, not copied); ValueError unless a valid layout."""
     if not isinstance(weights, np.ndarray) or weights.dtype != np.float32 or weights.ndim != 1:
         raise ValueError("opponent_weights: the learned opponent model needs its flat float32 weights (1-D array)")
     hidden = (weights.shape[0] - NUM_ACTIONS) // (num_weights(1) - NUM_ACTIONS)
     if hidden < 1 or num_weights(hidden) != weights.shape[0] or not weights.flags.c_contiguous:
         raise ValueError(f"opponent_weights: {weights.shape[0]} values is not a contiguous layout of the model")
-    return weights, hidden
+    return weights
 
 
 def uct_search(
