@@ -74,6 +74,20 @@ def auto_resume(cfg: dict[str, Any], run_dir: Path) -> str | None:
     return spent
 
 
+def job_command() -> list[str]:
+    """The command line that runs this job alone: ``python -m pomrl.train`` and the job's overrides. For a job of
+    a sweep these are the cell's own (``variant=fast_a3c seed=2``, not the sweep's lists) and ``hydra.mode=RUN``
+    (an experiment preset sets MULTIRUN), so a model card's ``train_command`` reproduces that one run."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    cmd = ["python", "-m", "pomrl.train", *hc.overrides.task]
+    if hc.mode == RunMode.MULTIRUN:
+        cmd.append("hydra.mode=RUN")
+    return cmd
+
+
 class ConfigError(ValueError):
     """A bad configuration (exit status 2)."""
 
@@ -142,7 +156,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         sys.exit(2)
 
     if ckpt is None:
-        header = f"# pomrl.train config (resolved); command: {shlex.join(sys.argv)}\n"
+        header = f"# pomrl.train config (resolved); command: {shlex.join(job_command())}\n"
         (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(OmegaConf.create(cfg)))
     from .a3c.runner import run_training
 

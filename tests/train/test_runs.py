@@ -116,7 +116,7 @@ def test_ship_writes_a_small_model_and_its_card(tiny_run, tmp_path):
     ev = json.loads((tiny_run / "eval.json").read_text())
     assert card["eval"]["greedy"]["W"] == ev["greedy"]["W"] and card["frames"] == ev["frames"]
     assert f"ckpt={pt}" in card["eval"]["greedy"]["command"]
-    assert "pomrl/train.py" in card["train_command"] and "total_frames=2000" in card["train_command"]
+    assert card["train_command"].startswith("python -m pomrl.train ") and "total_frames=2000" in card["train_command"]
     assert card["metrics_last_row"]["frames"] <= card["frames"] and "train/reward_mean" in card["metrics_last_row"]
     assert card["config"]["k"] == 1 and card["algo"] == "pi_a3c" and card["opp"] == "static"
     policy = load_policy(pt)

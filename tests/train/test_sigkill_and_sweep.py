@@ -98,6 +98,11 @@ def test_two_cell_sweep_through_the_local_launcher_makes_a_plot(tmp_path):
     for c in cells:
         run = sweep / c / "seed=0"
         assert {"config.yaml", "metrics.csv", "train.log", "final.pt", "eval.json"} <= {f.name for f in run.iterdir()}
+        # the header names the command that runs this cell alone (its own variant, not the sweep's list)
+        header = (run / "config.yaml").read_text().splitlines()[0]
+        variant = c.split("variant=")[1]
+        assert header.startswith("# pomrl.train config (resolved); command: python -m pomrl.train ")
+        assert f"variant={variant} " in header + " " and "a3c,pi_a3c_r75" not in header and "hydra.mode=RUN" in header
     q = subprocess.run([sys.executable, "-m", "pomrl.plot", f"run={sweep}"], capture_output=True, text=True)
     assert q.returncode == 0, q.stderr
     assert (sweep / "plots" / "curves.png").stat().st_size > 10_000
