@@ -87,6 +87,9 @@ def test_run_evaluation_equals_pomrl_evaluate(ckpt_dir, tmp_path):
         assert rep["policy_mode"] == mode
     lines = eval_lines_of(entry)
     assert lines[0].startswith("eval (sample): W/L/T = ") and lines[-1] == ev.last_line(entry["greedy"])
+    # the first of eval_modes gives the contract line (the recipe evaluates its sampled policy first)
+    lines = eval_lines_of(dict(entry, modes=["sample", "greedy"]))
+    assert lines == [ev.last_line(entry["greedy"], "eval (greedy)"), ev.last_line(entry["sample"])]
 
 
 def test_find_checkpoint_prefers_final_and_errors_in_one_line(ckpt_dir, tmp_path):

@@ -15,3 +15,4 @@ demo:
 env:
   start_mode: random_corners  # paper: random corners
   tie_mode: paper         # paper: every tie -1
+eval_modes: [sample, greedy]  # the sampled policy gives the eval: contract line (greedy loops; both in eval.json)

@@ -467,11 +467,12 @@ def eval_summary_line(entry: dict[str, Any]) -> str:
 
 
 def eval_lines_of(entry: dict[str, Any]) -> list[str]:
-    """The end-of-run report: ``eval (sample): ...`` then the greedy contract line ``eval: W/L/T = ...`` last."""
+    """The end-of-run report: the other modes first (``eval (sample): ...``), then the contract line ``eval: W/L/T =
+    ...`` of the first of ``eval_modes`` (greedy by default; the recipe lists sample first, docs/training.md)."""
     from ..evaluate import last_line
 
-    order = [m for m in entry["modes"] if m != "greedy"] + (["greedy"] if "greedy" in entry["modes"] else [])
-    return [last_line(entry[m], "eval" if m == "greedy" else f"eval ({m})") for m in order]
+    primary, *others = entry["modes"]
+    return [last_line(entry[m], f"eval ({m})") for m in others] + [last_line(entry[primary], "eval")]
 
 
 def _final_evaluation(evaluate_now, stream) -> tuple[dict[str, Any] | None, list[str] | None]:
