@@ -31,7 +31,7 @@ progress: auto            # tqdm bar on stderr: auto (only on a terminal) | true
 eval_games: 200           # games of the run's evaluation vs its own opponent, in its env mode (eval.json); 0 = none
 eval_every_s: 0           # seconds between evaluations while training (0 = only at the end: finished or Ctrl-C)
 eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's convention; training boards never use it)
-eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws)
+eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws); the first gives the eval: line
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
 
 env:
