@@ -221,9 +221,11 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     mode = cfg.get("policy_mode", "greedy")
     if mode not in POLICY_MODES:
         raise ValueError(f"policy_mode must be greedy | sample, got {mode!r}")
+    from ..models.actor_critic import ACTION_FILTERS
+
     action_filter = cfg.get("action_filter", None)
-    if action_filter not in (None, "none", "safe"):
-        raise ValueError(f"action_filter must be null | none | safe, got {action_filter!r}")
+    if action_filter is not None and action_filter not in ACTION_FILTERS:
+        raise ValueError(f"action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter)
 
 

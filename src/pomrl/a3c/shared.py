@@ -51,8 +51,8 @@ class SharedCounters:
     frames: Any
     episodes: Any
     updates: Any
+    demo_updates: Any
     stop: Any
-    demo_updates: Any = None
 
     def add(self, frames: int, episodes: int, updates: int = 1, demo: bool = False) -> int:
         """Add to the counters (``demo``: the updates were a demonstrator's); returns the new frame count."""
@@ -64,14 +64,14 @@ class SharedCounters:
                 self.episodes.value += episodes
         with self.updates.get_lock():
             self.updates.value += updates
-        if demo and self.demo_updates is not None:
+        if demo:
             with self.demo_updates.get_lock():
                 self.demo_updates.value += updates
         return total
 
     def demo_fraction(self) -> float:
         """The demonstrators' fraction of all updates so far (0 before the first update)."""
-        if self.demo_updates is None or self.updates.value <= 0:
+        if self.updates.value <= 0:
             return 0.0
         return self.demo_updates.value / self.updates.value
 
@@ -84,8 +84,8 @@ def make_counters(
         frames=ctx.Value("q", frames),
         episodes=ctx.Value("q", episodes),
         updates=ctx.Value("q", updates),
-        stop=ctx.Event(),
         demo_updates=ctx.Value("q", demo_updates),
+        stop=ctx.Event(),
     )
 
 
