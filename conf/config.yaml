@@ -32,6 +32,7 @@ eval_games: 200           # games of the run's evaluation vs its own opponent, i
 eval_every_s: 0           # seconds between evaluations while training (0 = only at the end: finished or Ctrl-C)
 eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's convention; training boards never use it)
 eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws); the first gives the eval: line
+eval_action_filter: null  # the filter the evaluated policy acts with: null = the model's own (model.action_filter) | none | safe
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
 
 env:

@@ -17,6 +17,8 @@ demo_replay: 0            # 0 = off (paper) | N: every worker replays the demons
 demo_replay_batch: 64     # pairs per replay minibatch (uniform, with replacement), one minibatch per worker update
 demo_replay_coeff: 1.0    # weight of the replay imitation term (same target as imitation_target)
 demo_replay_anneal_frames: 0  # 0 = constant weight; else it decays linearly to 0 over this many global frames
+safety_coeff: 0.0         # 0 = off (paper); else the weight of -log sum_{a safe} pi(a|s) on every worker: the safe-action
+                          # filter as a teacher, so the policy learns to act without it (eval_action_filter: none)
 lr: 1.0e-4                # Adam learning rate; paper: 1e-4
 adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5

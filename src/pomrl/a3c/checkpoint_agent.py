@@ -177,11 +177,22 @@ def play_policy_batched(
     return out
 
 
-def eval_command(ckpt: str, opp: str, games: int, seed: int, start_mode: str, tie_mode: str, mode: str) -> str:
-    """The ``python -m pomrl.evaluate`` command that plays the same games with the checkpoint ``ckpt``."""
+def eval_command(
+    ckpt: str,
+    opp: str,
+    games: int,
+    seed: int,
+    start_mode: str,
+    tie_mode: str,
+    mode: str,
+    action_filter: str | None = None,
+) -> str:
+    """The ``python -m pomrl.evaluate`` command that plays the same games with the checkpoint ``ckpt``
+    (``action_filter``: the filter the policy acts with, when it is not the checkpoint's own)."""
     return (
         f"python -m pomrl.evaluate agent=checkpoint ckpt={ckpt} opp={opp} games={games} seed={seed} "
         f"env.start_mode={start_mode} env.tie_mode={tie_mode} policy_mode={mode}"
+        + (f" action_filter={action_filter}" if action_filter is not None else "")
     )
 
 

@@ -25,6 +25,7 @@ RESUME_MUTABLE = {
     "eval_every_s",
     "eval_seed",
     "eval_modes",
+    "eval_action_filter",
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
@@ -135,7 +136,8 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
 
 def _check_eval(cfg: Mapping[str, Any]) -> None:
     """The evaluation keys: ``eval_games`` >= 0, ``eval_every_s`` >= 0, ``eval_seed`` >= 0, ``eval_modes`` a
-    non-empty list of distinct greedy | sample (missing keys: no evaluation)."""
+    non-empty list of distinct greedy | sample, ``eval_action_filter`` null (the model's own) | none | safe (missing
+    keys: no evaluation)."""
     if cfg.get("eval_games") is None:
         return
     _int(cfg, "eval_games", 0, "")
@@ -147,6 +149,11 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
     for m in modes:
         if m not in ("greedy", "sample"):
             raise ValueError(f"eval_modes: unknown policy mode {m!r}; expected greedy | sample")
+    from ..models.actor_critic import ACTION_FILTERS
+
+    action_filter = cfg.get("eval_action_filter")
+    if action_filter is not None and action_filter not in ACTION_FILTERS:
+        raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:

@@ -9,14 +9,22 @@ from torch import nn
 from torchrl.envs import EnvBase
 
 
+def needs_safe_mask(cfg: dict[str, Any]) -> bool:
+    """Whether the workers' env emits ``safe_mask`` and the windows keep it: the policy filters
+    (``model.action_filter: safe``) or the loss distils the filter (``algo.safety_coeff > 0``)."""
+    filtered = cfg.get("model", {}).get("action_filter", "none") == "safe"
+    return filtered or float(cfg.get("algo", {}).get("safety_coeff", 0.0) or 0.0) > 0
+
+
 def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:
     """A :class:`pomrl.envs.MiniPommermanEnv` with ``num_envs`` games against ``cfg.opp`` (env options from
     ``cfg.env``). The research options switch on the env keys they read: ``model.action_filter: safe`` ->
-    ``safe_mask``, ``demo.opponent_model: learned`` -> ``opponent_action``."""
+    ``safe_mask`` (so does ``algo.safety_coeff > 0``, :func:`needs_safe_mask`), ``demo.opponent_model: learned`` ->
+    ``opponent_action``."""
     from ..envs import make_env
 
     extra = {}
-    if cfg.get("model", {}).get("action_filter", "none") == "safe":
+    if needs_safe_mask(cfg):
         extra["safe_mask"] = True
     if cfg.get("demo", {}).get("opponent_model", "random") == "learned":
         extra["opponent_action"] = True

@@ -437,12 +437,15 @@ def run_evaluation(
     games, seed, modes = int(cfg["eval_games"]), int(cfg.get("eval_seed") or 0), list(cfg["eval_modes"])
     opp, env = cfg["opp"]["name"], cfg["env"]
     sm, tm = env.get("start_mode", "random_corners"), env.get("tie_mode", "paper")
+    action_filter = cfg.get("eval_action_filter")  # None: the policy acts with the model's own filter
+    model_cfg = cfg["model"] if action_filter is None else {**cfg["model"], "action_filter": action_filter}
     t0 = time.monotonic()
-    results = evaluate_weights(weights, cfg["model"], opp, games, seed, sm, tm, modes, stop)
+    results = evaluate_weights(weights, model_cfg, opp, games, seed, sm, tm, modes, stop)
     if results is None:
         return None
     for mode, summary in results.items():
-        summary["command"] = eval_command(str(run_dir), opp, games, seed, sm, tm, mode) if run_dir else None
+        cmd = eval_command(str(run_dir), opp, games, seed, sm, tm, mode, action_filter) if run_dir else None
+        summary["command"] = cmd
     return {
         "final": run_dir is not None,
         "checkpoint": FINAL if run_dir is not None else None,
@@ -452,6 +455,7 @@ def run_evaluation(
         "start_mode": sm,
         "tie_mode": tm,
         "modes": modes,
+        "action_filter": model_cfg.get("action_filter", "none"),
         **results,
         "eval_s": round(time.monotonic() - t0, 3),
     }

@@ -37,6 +37,7 @@ from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from ..models import ActingPolicy, make_actor_critic
 from ..objectives import a3c_loss, loss_options, make_a3c_losses
 from ..sim.constants import BOMB_ACTION
+from .factories import needs_safe_mask
 from .shared import SharedCounters, demo_share_weight, push_gradients
 
 STEP_KEYS = ["observation", "action"]
@@ -188,7 +189,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     total_frames = int(cfg["total_frames"])
     max_norm = algo.get("max_grad_norm")
     extra = behaviour.window_keys() if hasattr(behaviour, "window_keys") else ((), ())
-    root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action", safe, extra)
+    soft = losses.imitation.target != "action"
+    root_keys, next_keys = step_keys(masked, spec.is_demo, soft, needs_safe_mask(cfg), extra)
     replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))

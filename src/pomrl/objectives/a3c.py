@@ -40,6 +40,7 @@ LOSS_DEFAULTS = {
     "a3c_loss_on_demo": True,
     "imitation_target": "action",
     "imitation_temperature": 1.0,
+    "safety_coeff": 0.0,
 }
 
 
@@ -55,6 +56,7 @@ class A3CLosses:
     policy_coeff: float
     a3c_loss_on_demo: bool
     replay: PlannerImitationLoss | None = None  # the demonstration-replay term, on the full policy operator
+    safety_coeff: float = 0.0  # weight of the safe-action distillation term (:func:`safety_loss`); 0 = off
 
 
 def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -62,7 +64,7 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     opts = {k: (cfg or {}).get(k, v) for k, v in LOSS_DEFAULTS.items()}
     if not 0.0 <= float(opts["gamma"]) <= 1.0:
         raise ValueError(f"algo.gamma must be in [0, 1], got {opts['gamma']}")
-    for key in ("value_coeff", "policy_coeff", "entropy_coeff", "imitation_coeff"):
+    for key in ("value_coeff", "policy_coeff", "entropy_coeff", "imitation_coeff", "safety_coeff"):
         if float(opts[key]) < 0:
             raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
     if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
@@ -106,6 +108,7 @@ def make_a3c_losses(
         policy_coeff=float(opts["policy_coeff"]),
         a3c_loss_on_demo=bool(opts["a3c_loss_on_demo"]),
         replay=replay,
+        safety_coeff=float(opts["safety_coeff"]),
     )
 
 
@@ -140,6 +143,20 @@ def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
         return actor.get_dist(batch.select(*actor.in_keys)).probs[..., 5].mean().item()
 
 
+def safety_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+    """The safe-action distillation term (``algo.safety_coeff``): ``-mean log sum_{a safe} pi_raw(a | s)``, where
+    ``pi_raw`` is the softmax of the policy head's **unmasked** logits and "safe" is the env's ``safe_mask`` (the
+    actions :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal). It teaches the network itself
+    to put no mass on the actions the filter would mask, so the policy can act without the filter after training
+    (``eval_action_filter: none``). Returns the unweighted term and the mean unsafe mass (detached). Reads the
+    trunk's ``hidden`` of the loss pass; the filter's masked distribution gives these logits no other gradient."""
+    head = losses.imitation.actor_network.module[0]  # the logits module of the policy head (reads hidden)
+    logp = torch.log_softmax(head(batch.select(*head.in_keys)).get("logits"), dim=-1)
+    safe = batch.get("safe_mask")
+    safe_logmass = torch.logsumexp(logp.masked_fill(~safe, float("-inf")), dim=-1)
+    return -safe_logmass.mean(), (1.0 - safe_logmass.exp()).mean().detach()
+
+
 def a3c_loss(
     losses: A3CLosses,
     batch: TensorDictBase,
@@ -153,10 +170,12 @@ def a3c_loss(
     Non-demonstrator workers: the A3C terms. Demonstrator workers (``is_demo``): the imitation term on
     ``expert_action``, plus the A3C terms when ``a3c_loss_on_demo`` (paper: yes). Any worker given a ``replay``
     minibatch (``algo.demo_replay``: pairs from the shared demonstration buffer) adds ``replay_weight`` times the
-    imitation loss on it. Returns ``(loss, logs)`` where ``logs`` maps ``objective``, ``critic``,
-    ``entropy_bonus`` (the weighted loss terms), ``entropy``, on demonstrators ``imitation``,
+    imitation loss on it. With ``algo.safety_coeff > 0`` every worker adds the safe-action distillation term
+    (:func:`safety_loss`, on the batch's ``safe_mask``). Returns ``(loss, logs)`` where ``logs`` maps
+    ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy``, on demonstrators ``imitation``,
     ``imitation_agreement`` (and ``imitation_target_entropy`` with a soft target), and with a replay minibatch
-    ``replay_loss`` (the weighted term) and ``replay_agreement`` to floats.
+    ``replay_loss`` (the weighted term) and ``replay_agreement``, with the safety term ``safety`` (weighted) and
+    ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions) to floats.
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
@@ -182,12 +201,14 @@ def a3c_loss(
         batch.set("advantage", targets.get("advantage"))
         batch.set("value_target", targets.get("value_target"))
         out = losses.a2c(batch)
-        total = losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+        zero = torch.zeros(())  # A2CLoss leaves out the entropy terms when entropy_coeff is 0
+        bonus, entropy = out.get("loss_entropy", zero), out.get("entropy", zero)
+        total = losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + bonus
         logs.update(
             objective=out["loss_objective"].item(),
             critic=out["loss_critic"].item(),
-            entropy_bonus=out["loss_entropy"].item(),
-            entropy=out["entropy"].item(),
+            entropy_bonus=bonus.item(),
+            entropy=entropy.item(),
         )
     if is_demo:
         out = losses.imitation(batch)
@@ -196,6 +217,10 @@ def a3c_loss(
         if losses.imitation.target != "action":
             logs["imitation_target_entropy"] = out["imitation_target_entropy"].item()
         logs["policy_bomb_prob"] = policy_bomb_prob(losses, batch)
+    if losses.safety_coeff > 0:
+        term, unsafe = safety_loss(losses, batch)
+        total = total + losses.safety_coeff * term
+        logs.update(safety=(losses.safety_coeff * term).item(), unsafe_mass=unsafe.item())
     if replay is not None:
         out = losses.replay(replay)
         term = replay_weight * out["loss_imitation"]
