@@ -19,6 +19,8 @@ demo_replay_coeff: 1.0    # weight of the replay imitation term (same target as 
 demo_replay_anneal_frames: 0  # 0 = constant weight; else it decays linearly to 0 over this many global frames
 safety_coeff: 0.0         # 0 = off (paper); else the weight of -log sum_{a safe} pi(a|s) on every worker: the safe-action
                           # filter as a teacher, so the policy learns to act without it (eval_action_filter: none)
+safety_net_coeff: 0.0     # 0 = off; else the weight of the model.safety_net's BCE on the env's safe_mask (its own parameters)
+safety_net_unsafe_weight: 5.0  # weight of an unsafe (state, action) pair in that BCE (unsafe actions are the rare class)
 lr: 1.0e-4                # Adam learning rate; paper: 1e-4
 adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5

@@ -6,6 +6,8 @@ kernel_size: 3            # conv kernel (odd; padding keeps 8x8); paper: 3
 hidden: 128               # dense layer units; paper: 128
 activation: relu          # relu | elu | tanh; paper: -
 masked_actions: false     # true: MaskedCategorical on the env's action_mask; paper: false (plain softmax)
-action_filter: none       # none (paper) | safe: sample only actions safe_random's check does not prove fatal (env safe_mask; needs demo.action_filter=safe when k > 0)
+action_filter: none       # none (paper) | safe: sample only actions safe_random's check does not prove fatal (env safe_mask; needs demo.action_filter=safe when k > 0) | learned: acting only (evaluation), within the safety_net's safe actions
+safety_net: false         # true: a small network of its own (2 conv x 16 + dense 128) learns the filter's safe_mask (algo.safety_net_coeff)
+safety_threshold: 0.5     # the learned filter allows an action when the safety_net's P(safe) >= this
 compute_dtype: auto       # trunk arithmetic: auto (bfloat16 where the CPU has native bf16, e.g. AMX) | float32
                           # | bfloat16; weights, gradients, heads and losses stay float32; paper: float32

@@ -114,7 +114,9 @@ class CheckpointPolicy:
     ``slots`` names the slots of the rows (a batched evaluation passes only its games still running).
     ``greedy=True`` takes the most likely action, else actions are sampled with the policy's own seeded
     generator. ``masked`` / ``safe``: the network's ``model.masked_actions`` / ``model.action_filter == "safe"``
-    inputs, computed here from the state (the safe-action mask of :mod:`pomrl.agents.safe_random`). The forward
+    inputs, computed here from the state (the safe-action mask of :mod:`pomrl.agents.safe_random`);
+    ``learned_threshold``: the network's ``model.action_filter == "learned"`` (the policy acts within the actions
+    its own ``safety_net`` calls safe, :func:`pomrl.models.actor_critic.learned_safe_mask`). The forward
     pass runs with
     ``threads`` torch threads (1 by default: at a few games per call extra threads only contend; measured
     1.1 ms vs 35 ms per B=1 call with 2 threads on a busy 2-core machine).
@@ -128,9 +130,11 @@ class CheckpointPolicy:
         masked: bool = False,
         threads: int = 1,
         safe: bool = False,
+        learned_threshold: float | None = None,
     ) -> None:
         self.model = model.eval()
         self.safe = safe
+        self.learned = learned_threshold  # None, or the threshold of the model's SafetyNet filter
         self.threads = threads
         self.policy = model.get_policy_operator()
         self.greedy = greedy
@@ -211,7 +215,13 @@ class CheckpointPolicy:
         threads = torch.get_num_threads()
         torch.set_num_threads(self.threads)  # small batches are latency-bound: more threads only contend
         try:
-            logits = self.policy.get_dist(TensorDict(data, batch_size=[n])).logits
+            td = TensorDict(data, batch_size=[n])
+            logits = self.policy.get_dist(td).logits
+            if self.learned is not None:
+                from .models.actor_critic import learned_safe_mask
+
+                allowed = learned_safe_mask(self.model.safety_net(td).get("safety_logits"), self.learned)
+                logits = logits.masked_fill(~allowed, float("-inf"))
         finally:
             torch.set_num_threads(threads)
         return torch.softmax(logits, -1)
@@ -225,8 +235,8 @@ def load_policy(
 
     Returns a :class:`CheckpointPolicy`: ``policy(states, seats) -> actions`` (numpy), with features and the
     opponent tracker handled inside (new games are detected from the states' step counts). ``action_filter``
-    (``none`` | ``safe``) overrides the network's own ``model.action_filter`` (None keeps it), e.g. to play a
-    policy trained with the safe-action filter without it.
+    (``none`` | ``safe`` | ``learned``) overrides the network's own ``model.action_filter`` (None keeps it), e.g.
+    to play a policy trained with the safe-action filter without it, or within its own learned filter.
     """
     data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
     model_cfg = dict(data["config"].get("model", {}))
@@ -250,4 +260,7 @@ def policy_from_weights(
         seed=seed,
         masked=bool(model_cfg.get("masked_actions", False)),
         safe=model_cfg.get("action_filter", "none") == "safe",
+        learned_threshold=float(model_cfg.get("safety_threshold", 0.5))
+        if model_cfg.get("action_filter") == "learned"
+        else None,
     )

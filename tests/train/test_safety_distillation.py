@@ -76,3 +76,53 @@ def test_safety_options_validate_and_switch_on_the_safe_mask():
     cfg["eval_action_filter"] = "unsafe"
     with pytest.raises(ValueError, match="eval_action_filter must be null"):
         validate_train_config(cfg)
+
+
+def test_safety_net_learns_the_mask_with_its_own_parameters_only():
+    from pomrl.models.actor_critic import learned_safe_mask
+
+    torch.manual_seed(0)
+    model = make_actor_critic({"action_filter": "safe", "compute_dtype": "float32", "safety_net": True})
+    assert any(k.startswith("safety_net.") for k in model.state_dict())
+    batch = _safe_window(5)
+    # a learnable rule: action a is safe iff observation plane a is positive at cell (0, 0)
+    batch.set("safe_mask", batch["observation"][..., :6, 0, 0] > 0.5)
+    teach = make_a3c_losses(model, {"safety_net_coeff": 1.0, "policy_coeff": 0.0, "entropy_coeff": 0.0})
+    loss, logs = a3c_loss(teach, batch, is_demo=False)
+    loss.backward()
+    grads = {n: p.grad for n, p in model.named_parameters()}
+    only = make_a3c_losses(
+        model, {"safety_net_coeff": 1.0, "policy_coeff": 0.0, "value_coeff": 0.0, "entropy_coeff": 0.0}
+    )
+    model.zero_grad(set_to_none=True)
+    a3c_loss(only, batch, is_demo=False)[0].backward()
+    for name, p in model.named_parameters():  # the BCE reaches the safety net and nothing else
+        assert (p.grad is not None and p.grad.abs().sum() > 0) == name.startswith("safety_net."), name
+    assert {"safety_net_bce", "safety_net_miss", "safety_net_block"} <= set(logs) and grads
+    opt = torch.optim.Adam(model.safety_net.parameters(), lr=3e-3)
+    for _ in range(200):
+        opt.zero_grad()
+        loss, logs = a3c_loss(only, batch, is_demo=False)
+        loss.backward()
+        opt.step()
+    assert logs["safety_net_miss"] < 0.02 and logs["safety_net_block"] < 0.02
+    mask = learned_safe_mask(model.safety_net(batch.copy())["safety_logits"])
+    assert mask.any(-1).all()
+    assert (mask == batch["safe_mask"]).float().mean() > 0.97
+
+
+def test_learned_filter_options_are_validated():
+    from pomrl.models import model_options
+
+    with pytest.raises(ValueError, match="needs a model with model.safety_net=true"):
+        model_options({"action_filter": "learned"})
+    with pytest.raises(ValueError, match="needs a model with model.safety_net=true"):
+        make_a3c_losses(make_actor_critic(), {"safety_net_coeff": 1.0})
+    with pytest.raises(ValueError, match="safety_threshold must be a number in"):
+        model_options({"safety_threshold": 1.0})
+    cfg = compose_cfg(*TINY, "eval_action_filter=learned")
+    with pytest.raises(ValueError, match="eval_action_filter=learned needs model.safety_net=true"):
+        validate_train_config(cfg)
+    cfg = compose_cfg(*TINY, "model.action_filter=learned", "model.safety_net=true")
+    with pytest.raises(ValueError, match="model.action_filter=learned is an acting filter"):
+        validate_train_config(cfg)

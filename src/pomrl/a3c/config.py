@@ -136,8 +136,8 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
 
 def _check_eval(cfg: Mapping[str, Any]) -> None:
     """The evaluation keys: ``eval_games`` >= 0, ``eval_every_s`` >= 0, ``eval_seed`` >= 0, ``eval_modes`` a
-    non-empty list of distinct greedy | sample, ``eval_action_filter`` null (the model's own) | none | safe (missing
-    keys: no evaluation)."""
+    non-empty list of distinct greedy | sample, ``eval_action_filter`` null (the model's own) | none | safe |
+    learned (missing keys: no evaluation); ``model.action_filter: learned`` is refused (an acting filter)."""
     if cfg.get("eval_games") is None:
         return
     _int(cfg, "eval_games", 0, "")
@@ -154,6 +154,14 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
     action_filter = cfg.get("eval_action_filter")
     if action_filter is not None and action_filter not in ACTION_FILTERS:
         raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
+    if action_filter == "learned" and not cfg.get("model", {}).get("safety_net", False):
+        raise ValueError("eval_action_filter=learned needs model.safety_net=true (and algo.safety_net_coeff > 0)")
+    if cfg.get("model", {}).get("action_filter") == "learned":
+        raise ValueError(
+            "model.action_filter=learned is an acting filter (evaluation, play): train with model.action_filter="
+            "safe or none, model.safety_net=true and algo.safety_net_coeff > 0, and evaluate with "
+            "eval_action_filter=learned"
+        )
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:

@@ -11,9 +11,11 @@ from torchrl.envs import EnvBase
 
 def needs_safe_mask(cfg: dict[str, Any]) -> bool:
     """Whether the workers' env emits ``safe_mask`` and the windows keep it: the policy filters
-    (``model.action_filter: safe``) or the loss distils the filter (``algo.safety_coeff > 0``)."""
+    (``model.action_filter: safe``) or a loss learns from it (``algo.safety_coeff`` or ``safety_net_coeff`` > 0)."""
     filtered = cfg.get("model", {}).get("action_filter", "none") == "safe"
-    return filtered or float(cfg.get("algo", {}).get("safety_coeff", 0.0) or 0.0) > 0
+    algo = cfg.get("algo", {})
+    taught = float(algo.get("safety_coeff", 0.0) or 0.0) > 0 or float(algo.get("safety_net_coeff", 0.0) or 0.0) > 0
+    return filtered or taught
 
 
 def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:

@@ -38,9 +38,13 @@ MODEL_DEFAULTS = {
     "masked_actions": False,
     "compute_dtype": "auto",
     "action_filter": "none",
+    "safety_net": False,
+    "safety_threshold": 0.5,
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
-ACTION_FILTERS = ("none", "safe")
+#: ``model.action_filter``: none (paper) | safe (the simulator's safe-action mask, env ``safe_mask``) | learned
+#: (the model's own :class:`SafetyNet` predicts that mask; for acting only, e.g. evaluation)
+ACTION_FILTERS = ("none", "safe", "learned")
 
 
 #: CPU flags (``/proc/cpuinfo``) of native bf16 arithmetic; without them oneDNN emulates bf16 on AVX512, which
@@ -94,7 +98,49 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
         raise ValueError(f"model.compute_dtype must be one of {list(COMPUTE_DTYPES)}, got {opts['compute_dtype']!r}")
     if opts["action_filter"] not in ACTION_FILTERS:
         raise ValueError(f"model.action_filter must be one of {list(ACTION_FILTERS)}, got {opts['action_filter']!r}")
+    opts["safety_net"] = bool(opts["safety_net"])
+    if opts["action_filter"] == "learned" and not opts["safety_net"]:
+        raise ValueError("model.action_filter=learned needs a model with model.safety_net=true")
+    t = opts["safety_threshold"]
+    if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t < 1.0:
+        raise ValueError(f"model.safety_threshold must be a number in (0, 1), got {t!r}")
     return opts
+
+
+class SafetyNet(nn.Module):
+    """A small network of its own (no parameter shared with the actor-critic) that predicts, from the
+    ``observation`` planes, which actions the simulator's safe-action filter allows: ``safety_logits`` ``[..., 6]``,
+    ``sigmoid`` = P(action safe). Trained by binary cross-entropy on the env's ``safe_mask``
+    (``algo.safety_net_coeff``); with ``model.action_filter: learned`` the policy acts within the actions it calls
+    safe (:func:`learned_safe_mask`), so a trained agent needs no simulator filter. 2 conv layers x 16 filters
+    (3x3) and a dense layer of 128 units (a global view: the filter's reasoning spans blast lines and escapes)."""
+
+    def __init__(self, channels: int = 16, hidden: int = 128) -> None:
+        super().__init__()
+        self.layers = nn.Sequential(
+            nn.Conv2d(NUM_PLANES, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+            nn.Linear(channels * BOARD * BOARD, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, NUM_ACTIONS),
+        )
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        lead = observation.shape[:-3]
+        out = self.layers(observation.reshape(-1, *observation.shape[-3:]))
+        return out.reshape(*lead, NUM_ACTIONS)
+
+
+def learned_safe_mask(safety_logits: torch.Tensor, threshold: float = 0.5) -> torch.Tensor:
+    """The actions a :class:`SafetyNet` calls safe: ``sigmoid(logits) >= threshold``; a row where it calls none
+    safe keeps its most likely safe action (never empty)."""
+    p = torch.sigmoid(safety_logits)
+    mask = p >= threshold
+    best = torch.nn.functional.one_hot(p.argmax(-1), p.shape[-1]).to(torch.bool)
+    return torch.where(mask.any(-1, keepdim=True), mask, best)
 
 
 def policy_mask(safe_mask: torch.Tensor, action_mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -153,6 +199,9 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     ``action_filter: safe`` it reads the env's ``safe_mask`` too (:class:`SafeMaskedCategorical`, the actions
     :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal, combined with ``action_mask`` when
     ``masked_actions`` is on).
+    ``safety_net: true`` adds ``model.safety_net`` (:class:`SafetyNet`, its own parameters, ``observation ->
+    safety_logits``); ``action_filter: learned`` builds the unfiltered policy head, and the acting paths
+    (:class:`pomrl.checkpoint.CheckpointPolicy`) mask it with :func:`learned_safe_mask`.
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
     parameters are float32 either way, so checkpoints move freely between the two.
 
@@ -192,7 +241,11 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
         return_log_prob=False,
     )
     value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
-    return ActorValueOperator(common, policy_head, value_head)
+    model = ActorValueOperator(common, policy_head, value_head)
+    if opts["safety_net"]:  # a submodule of its own: in parameters() and state_dict(), never in the forward
+        model.safety_net = TensorDictModule(SafetyNet(), in_keys=["observation"], out_keys=["safety_logits"])
+        model.safety_net.threshold = float(opts["safety_threshold"])
+    return model
 
 
 class ActingPolicy(TensorDictModuleBase):

@@ -41,6 +41,8 @@ LOSS_DEFAULTS = {
     "imitation_target": "action",
     "imitation_temperature": 1.0,
     "safety_coeff": 0.0,
+    "safety_net_coeff": 0.0,
+    "safety_net_unsafe_weight": 5.0,
 }
 
 
@@ -57,6 +59,10 @@ class A3CLosses:
     a3c_loss_on_demo: bool
     replay: PlannerImitationLoss | None = None  # the demonstration-replay term, on the full policy operator
     safety_coeff: float = 0.0  # weight of the safe-action distillation term (:func:`safety_loss`); 0 = off
+    safety_net: TensorDictModule | None = None  # the model's SafetyNet (model.safety_net), trained by BCE
+    safety_net_coeff: float = 0.0  # weight of its loss (:func:`safety_net_loss`); 0 = off
+    safety_net_unsafe_weight: float = 5.0  # weight of an unsafe (row, action) in the BCE: unsafe actions are rare
+    safety_threshold: float = 0.5  # P(safe) at which the learned filter allows an action (its logged error rates)
 
 
 def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -64,7 +70,15 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     opts = {k: (cfg or {}).get(k, v) for k, v in LOSS_DEFAULTS.items()}
     if not 0.0 <= float(opts["gamma"]) <= 1.0:
         raise ValueError(f"algo.gamma must be in [0, 1], got {opts['gamma']}")
-    for key in ("value_coeff", "policy_coeff", "entropy_coeff", "imitation_coeff", "safety_coeff"):
+    for key in (
+        "value_coeff",
+        "policy_coeff",
+        "entropy_coeff",
+        "imitation_coeff",
+        "safety_coeff",
+        "safety_net_coeff",
+        "safety_net_unsafe_weight",
+    ):
         if float(opts[key]) < 0:
             raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
     if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
@@ -85,6 +99,9 @@ def make_a3c_losses(
     marking the rows that carry a demonstration (``planner_step`` under ``demo.trigger: danger``; None: every row).
     """
     opts = loss_options(cfg)
+    safety_net = getattr(model, "safety_net", None)
+    if float(opts["safety_net_coeff"]) > 0 and safety_net is None:
+        raise ValueError("algo.safety_net_coeff > 0 needs a model with model.safety_net=true")
     policy_head, value_head = model.get_policy_head(), model.get_value_head()
     a2c = A2CLoss(
         policy_head,
@@ -109,6 +126,10 @@ def make_a3c_losses(
         a3c_loss_on_demo=bool(opts["a3c_loss_on_demo"]),
         replay=replay,
         safety_coeff=float(opts["safety_coeff"]),
+        safety_net=safety_net,
+        safety_net_coeff=float(opts["safety_net_coeff"]),
+        safety_net_unsafe_weight=float(opts["safety_net_unsafe_weight"]),
+        safety_threshold=float(getattr(safety_net, "threshold", 0.5)),
     )
 
 
@@ -157,6 +178,25 @@ def safety_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor,
     return -safe_logmass.mean(), (1.0 - safe_logmass.exp()).mean().detach()
 
 
+def safety_net_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, dict[str, float]]:
+    """The :class:`pomrl.models.actor_critic.SafetyNet`'s loss (``algo.safety_net_coeff``): binary cross-entropy
+    of its ``safety_logits`` against the env's ``safe_mask``, mean over the window's states and the 6 actions, an
+    unsafe (state, action) weighted ``algo.safety_net_unsafe_weight`` (the rare class; the term is returned before
+    ``algo.safety_net_coeff``). Its parameters are its own, so the term changes nothing else. Logs ``safety_net_bce``,
+    ``safety_net_miss`` (the share of unsafe actions it calls safe at ``safety_threshold``: the error that kills a
+    learned-filter agent) and ``safety_net_block`` (the share of safe actions it calls unsafe)."""
+    logits = losses.safety_net(batch.select(*losses.safety_net.in_keys)).get("safety_logits")
+    safe = batch.get("safe_mask")
+    weight = torch.where(safe, 1.0, losses.safety_net_unsafe_weight).to(logits.dtype)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(logits, safe.to(logits.dtype), weight=weight)
+    with torch.no_grad():
+        called_safe = torch.sigmoid(logits) >= losses.safety_threshold
+        unsafe = ~safe
+        miss = (called_safe & unsafe).sum() / unsafe.sum().clamp_min(1)
+        block = (~called_safe & safe).sum() / safe.sum().clamp_min(1)
+    return bce, {"safety_net_bce": bce.item(), "safety_net_miss": miss.item(), "safety_net_block": block.item()}
+
+
 def a3c_loss(
     losses: A3CLosses,
     batch: TensorDictBase,
@@ -171,11 +211,13 @@ def a3c_loss(
     ``expert_action``, plus the A3C terms when ``a3c_loss_on_demo`` (paper: yes). Any worker given a ``replay``
     minibatch (``algo.demo_replay``: pairs from the shared demonstration buffer) adds ``replay_weight`` times the
     imitation loss on it. With ``algo.safety_coeff > 0`` every worker adds the safe-action distillation term
-    (:func:`safety_loss`, on the batch's ``safe_mask``). Returns ``(loss, logs)`` where ``logs`` maps
+    (:func:`safety_loss`, on the batch's ``safe_mask``); with ``algo.safety_net_coeff > 0`` the model's
+    ``safety_net`` learns that mask (:func:`safety_net_loss`). Returns ``(loss, logs)`` where ``logs`` maps
     ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy``, on demonstrators ``imitation``,
     ``imitation_agreement`` (and ``imitation_target_entropy`` with a soft target), and with a replay minibatch
     ``replay_loss`` (the weighted term) and ``replay_agreement``, with the safety term ``safety`` (weighted) and
-    ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions) to floats.
+    ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions), and with ``algo.safety_net_coeff``
+    the :func:`safety_net_loss` figures, to floats.
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
@@ -221,6 +263,10 @@ def a3c_loss(
         term, unsafe = safety_loss(losses, batch)
         total = total + losses.safety_coeff * term
         logs.update(safety=(losses.safety_coeff * term).item(), unsafe_mass=unsafe.item())
+    if losses.safety_net is not None and losses.safety_net_coeff > 0:
+        bce, net_logs = safety_net_loss(losses, batch)
+        total = total + losses.safety_net_coeff * bce
+        logs.update(net_logs)
     if replay is not None:
         out = losses.replay(replay)
         term = replay_weight * out["loss_imitation"]
