@@ -21,6 +21,10 @@ safety_coeff: 0.0         # 0 = off (paper); else the weight of -log sum_{a safe
                           # filter as a teacher, so the policy learns to act without it (eval_action_filter: none)
 safety_net_coeff: 0.0     # 0 = off; else the weight of the model.safety_net's BCE on the env's safe_mask (its own parameters)
 safety_net_unsafe_weight: 5.0  # weight of an unsafe (state, action) pair in that BCE (unsafe actions are the rare class)
+filter_leak: 0.0          # 0 = off; else (with model.action_filter=safe) the share of model-free steps on which the
+                          # filter is open at the end of its ramp: the policy then meets the cost of unsafe actions
+filter_leak_start: 0      # global frames before the filter starts to open
+filter_leak_frames: 0     # frames of the linear ramp from 0 to filter_leak (0 = a step at filter_leak_start)
 lr: 1.0e-4                # Adam learning rate; paper: 1e-4
 adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5

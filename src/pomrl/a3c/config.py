@@ -51,6 +51,25 @@ def _num(cfg: Mapping, key: str, lo: float, what: str, strict: bool = False) -> 
     return float(v)
 
 
+def filter_leak_options(algo: Mapping[str, Any]) -> tuple[float, int, int]:
+    """``algo.filter_leak`` (in [0, 1]), ``filter_leak_start`` and ``filter_leak_frames`` (integers >= 0), validated
+    (missing keys: off)."""
+    leak = {k: algo.get(k, 0) for k in ("filter_leak", "filter_leak_start", "filter_leak_frames")}
+    _num(leak, "filter_leak", 0.0, "algo.")
+    if leak["filter_leak"] > 1:
+        raise ValueError(f"algo.filter_leak must be in [0, 1], got {leak['filter_leak']}")
+    start, ramp = _int(leak, "filter_leak_start", 0, "algo."), _int(leak, "filter_leak_frames", 0, "algo.")
+    return float(leak["filter_leak"]), start, ramp
+
+
+def filter_leak_at(frames: int, leak: float, start: int, ramp: int) -> float:
+    """The filter leak after ``frames`` global frames: 0 before ``start``, then linear up to ``leak`` over
+    ``ramp`` frames (a step at ``start`` when ``ramp`` is 0)."""
+    if leak <= 0 or frames < start:
+        return 0.0
+    return leak if ramp <= 0 else leak * min(1.0, (frames - start) / ramp)
+
+
 def validate_train_config(cfg: Mapping[str, Any]) -> None:
     """Check a resolved train config (a plain mapping); ValueError with one line naming the problem."""
     from ..agents import OPPONENTS
@@ -113,6 +132,9 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     share = algo.get("demo_share", 0.0)
     if isinstance(share, bool) or not isinstance(share, int | float) or not 0.0 <= share < 1.0:
         raise ValueError(f"algo.demo_share must be a number in [0, 1), got {share!r}")
+    leak = filter_leak_options(algo)
+    if leak[0] > 0 and cfg["model"].get("action_filter", "none") != "safe":
+        raise ValueError(f"algo.filter_leak={leak[0]} opens the safe-action filter: it needs model.action_filter=safe")
     _num(algo, "lr", 0.0, "algo.", strict=True)
     _num(algo, "adam_eps", 0.0, "algo.", strict=True)
     _num(algo, "weight_decay", 0.0, "algo.")

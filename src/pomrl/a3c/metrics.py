@@ -41,6 +41,7 @@ EVAL_STATS = ("reward_mean", "win_rate", "ci_lo", "ci_hi")
 TRAIN_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "replay_loss", "replay_agreement", "replay_fill")
 TRAIN_LOSSES += ("safety", "unsafe_mass")  # algo.safety_coeff
 TRAIN_LOSSES += ("safety_net_bce", "safety_net_miss", "safety_net_block")  # algo.safety_net_coeff
+TRAIN_LOSSES += ("filter_leak",)  # algo.filter_leak
 DEMO_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "imitation", "imitation_agreement")
 DEMO_LOSSES += ("imitation_target_entropy", "replay_loss", "replay_agreement", "replay_fill")
 DEMO_LOSSES += ("planner_share", "rollouts_mean", "rollouts_p90", "opp_model_acc")  # mcts research options

@@ -37,6 +37,7 @@ from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from ..models import ActingPolicy, make_actor_critic
 from ..objectives import a3c_loss, loss_options, make_a3c_losses
 from ..sim.constants import BOMB_ACTION
+from .config import filter_leak_at, filter_leak_options
 from .factories import needs_safe_mask
 from .shared import SharedCounters, demo_share_weight, push_gradients
 
@@ -194,6 +195,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
+    leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
     use_collector = algo.get("rollout", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
@@ -205,6 +207,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     try:
         while not counters.stop.is_set():
             sync_local(model, shared_model)
+            if leak[0] > 0 and isinstance(behaviour, ActingPolicy):
+                behaviour.leak = filter_leak_at(counters.frames.value, *leak)
             if use_collector:
                 batch = next(batches).select(*keys, strict=False)
             else:
@@ -223,6 +227,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 logs.update(window_logs(batch))
             if replay is not None:
                 logs["replay_fill"] = replay.fill
+            if leak[0] > 0 and isinstance(behaviour, ActingPolicy):
+                logs["filter_leak"] = behaviour.leak
             model.zero_grad(set_to_none=True)
             loss.backward()
             if max_norm:

@@ -256,7 +256,9 @@ class ActingPolicy(TensorDictModuleBase):
     ``set_exploration_type(DETERMINISTIC)`` or ``MODE``), minus the TensorDict bookkeeping of the intermediate
     ``hidden`` / ``logits`` entries, which costs about as much as the network's forward at 16 games per worker
     (measured in docs/training.md). ``masked`` / ``safe``: the model's ``masked_actions`` / ``action_filter ==
-    "safe"`` (the same masks as the distribution, :func:`policy_mask`).
+    "safe"`` (the same masks as the distribution, :func:`policy_mask`). ``leak`` (``algo.filter_leak``, set by the
+    worker before each window): on that share of the steps (drawn per game) the safe-action filter is open, and
+    the step's ``safe_mask`` is overwritten with all-true, so the loss sees the distribution the step acted with.
     """
 
     def __init__(self, model: ActorValueOperator, masked: bool = False, safe: bool = False) -> None:
@@ -264,13 +266,18 @@ class ActingPolicy(TensorDictModuleBase):
         self.trunk = model.module[0].module
         self.head = model.get_policy_head().module[0].module
         self.masked, self.safe = masked, safe
+        self.leak = 0.0  # algo.filter_leak: the share of steps on which the safe-action filter is open (set per window)
         self.in_keys = ["observation"] + (["action_mask"] if masked else []) + (["safe_mask"] if safe else [])
         self.out_keys = ["action"]
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         logits = self.head(self.trunk(td.get("observation")))
         if self.safe:
-            mask = policy_mask(td.get("safe_mask"), td.get("action_mask") if self.masked else None)
+            safe = td.get("safe_mask")
+            if self.leak > 0:  # open the filter on a random share of the steps; the batch keeps the mask acted on
+                safe = safe | (torch.rand(safe.shape[:-1]) < self.leak).unsqueeze(-1)
+                td.set("safe_mask", safe)
+            mask = policy_mask(safe, td.get("action_mask") if self.masked else None)
             logits = logits.masked_fill(~mask, float("-inf"))
         elif self.masked:
             logits = logits.masked_fill(~td.get("action_mask"), float("-inf"))
