@@ -126,3 +126,39 @@ def test_learned_filter_options_are_validated():
     cfg = compose_cfg(*TINY, "model.action_filter=learned", "model.safety_net=true")
     with pytest.raises(ValueError, match="model.action_filter=learned is an acting filter"):
         validate_train_config(cfg)
+
+
+def test_filter_leak_schedule_and_validation():
+    from pomrl.a3c.config import filter_leak_at
+
+    assert filter_leak_at(500, 1.0, 1000, 2000) == 0.0
+    assert filter_leak_at(2000, 1.0, 1000, 2000) == pytest.approx(0.5)
+    assert filter_leak_at(9000, 0.8, 1000, 2000) == pytest.approx(0.8)
+    assert filter_leak_at(1000, 0.3, 1000, 0) == pytest.approx(0.3)  # no ramp: a step
+    assert filter_leak_at(10**9, 0.0, 0, 0) == 0.0
+    with pytest.raises(ValueError, match="needs model.action_filter=safe"):
+        validate_train_config(compose_cfg(*TINY, "algo.filter_leak=0.5"))
+    with pytest.raises(ValueError, match=r"algo.filter_leak must be in \[0, 1\]"):
+        validate_train_config(compose_cfg(*TINY, "algo.filter_leak=1.5", "model.action_filter=safe", "k=0"))
+
+
+def test_an_open_filter_step_acts_unfiltered_and_records_the_mask_it_acted_with():
+    from tensordict import TensorDict
+
+    from pomrl.models import ActingPolicy
+
+    torch.manual_seed(0)
+    model = make_actor_critic({"action_filter": "safe", "compute_dtype": "float32"})
+    n = 4000
+    safe = torch.zeros(n, 6, dtype=torch.bool)
+    safe[:, 0] = True  # only Stop is safe
+    td = TensorDict({"observation": torch.rand(n, 28, 8, 8), "safe_mask": safe}, batch_size=[n])
+    policy = ActingPolicy(model, safe=True)
+    out = policy(td.clone())
+    assert (out["action"] == 0).all() and torch.equal(out["safe_mask"], safe)  # closed: the filter holds
+    policy.leak = 0.25
+    out = policy(td.clone())
+    opened = out["safe_mask"].all(-1)
+    assert 0.2 < opened.float().mean() < 0.3  # about a quarter of the steps act unfiltered
+    assert torch.equal(out["safe_mask"][~opened], safe[~opened]) and (out["action"][~opened] == 0).all()
+    assert (out["action"][opened] != 0).float().mean() > 0.5  # the open steps sample the whole softmax
