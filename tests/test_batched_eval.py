@@ -13,6 +13,7 @@ from pomrl.a3c.checkpoint_agent import CheckpointAgent, choose_actions, play_pol
 from pomrl.a3c.runner import eval_lines_of, run_evaluation
 from pomrl.a3c.shared import SharedAdam
 from pomrl.checkpoint import FINAL, LAST, find_checkpoint, load_checkpoint, load_policy, save_checkpoint
+from pomrl.config import CONF_DIR
 from pomrl.models import make_actor_critic
 
 PER_GAME = ("outcome", "timeout", "length", "reward", "seat", "agent_suicide", "opp_suicide", "agent_kill")
@@ -61,7 +62,7 @@ def test_stop_interrupts_the_batched_games(ckpt_dir):
 
 
 def _compose(*overrides: str):
-    with initialize_config_dir(config_dir=str(ev.CONF_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="evaluate", overrides=list(overrides))
 
 

@@ -3,15 +3,12 @@ reach the groups."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.types import RunMode
 
-import pomrl.train  # noqa: F401  (registers the resolvers the train config uses)
+from pomrl.config import CONF_DIR as CONF  # the package's configs; the import registers their resolvers
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 VARIANTS = sorted(p.stem for p in (CONF / "variant").glob("*.yaml"))
 

@@ -16,6 +16,7 @@ from hydra import compose, initialize_config_dir
 from pomrl import evaluate as ev
 from pomrl.agents.match import play_games
 from pomrl.agents.match import summarize as match_summary
+from pomrl.config import CONF_DIR
 
 LAST = re.compile(
     r"^eval: W/L/T = (\d+)/(\d+)/(\d+), mean reward (-?\d+\.\d{3}) \(95% CI (-?\d+\.\d{3})\.\.(-?\d+\.\d{3})\)$"
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _compose(*overrides: str):
-    with initialize_config_dir(config_dir=str(ev.CONF_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="evaluate", overrides=list(overrides))
 
 

@@ -16,6 +16,7 @@ from PIL import Image
 
 from pomrl import evaluate as ev
 from pomrl import play as pl
+from pomrl.config import CONF_DIR
 from pomrl.replay import load_replay
 from pomrl.sim import conformance
 from pomrl.sim.ascii import LEGEND
@@ -25,7 +26,7 @@ GAME_LINE = re.compile(r"^game 0: simple \(agent 0\) vs simple: (Win|Tie|Incompl
 
 
 def _compose(*overrides: str):
-    with initialize_config_dir(config_dir=str(ev.CONF_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="play", overrides=list(overrides))
 
 

@@ -16,6 +16,7 @@ from pomrl import evaluate as ev
 from pomrl.a3c.metrics import CSVWriter
 from pomrl.a3c.shared import SharedAdam
 from pomrl.checkpoint import FINAL, load_checkpoint, load_policy, save_checkpoint
+from pomrl.config import CONF_DIR
 from pomrl.models import make_actor_critic
 from pomrl.ship import HEADER, main, ship
 
@@ -54,7 +55,7 @@ def run_dir(tmp_path):
 
 
 def _compose(*overrides: str):
-    with initialize_config_dir(config_dir=str(ev.CONF_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="evaluate", overrides=list(overrides))
 
 

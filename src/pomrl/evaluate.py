@@ -7,12 +7,9 @@ in seat ``g % 2``; its board comes from stream ``3g`` and seat ``k``'s agent dra
 give the same games there and here). Prints the counts and, as its last line, exactly
 ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)``; writes ``eval.json`` into the Hydra run directory.
 
-Agents come from a small registry: :func:`make_agent` ``(name, cfg) -> Agent``, where an agent has
-``reset(seat, rng)`` (start of a game: its seat and its ``uint64[1]`` random stream for this game) and
-``act(state) -> int`` (the state before the step; never modified). Built in: ``mcts`` (UCT with the ``demo``
-group's parameters, backing up rewards under the env's tie mode), and the kinds of :data:`pomrl.agents.OPPONENTS`
-(``static``, ``random``, ``simple``, ``safe_random``). Other rooms add agents with :func:`register_agent`; the
-modules named in ``PLUGINS`` are imported on first use of their agent name (``checkpoint``, for the training code).
+Agents come from the registry :mod:`pomrl.agents.registry` (:func:`make_agent` ``(name, cfg) -> Agent``,
+:func:`register_agent`; re-exported here): ``mcts`` (UCT with the ``demo`` group's parameters: ``demo.rollouts``,
+``demo.opponent_model``, ...), the built-in kinds of :data:`pomrl.agents.OPPONENTS` and ``checkpoint``.
 An agent that also has ``play_games(opp_name, games, seed, start_mode, tie_mode, log_every, log)`` (the
 ``checkpoint`` agent) plays all games against a built-in opponent at once, in lockstep (one batched network
 forward per step), with the same per-game streams and so the same games as :func:`play_match`.
@@ -20,117 +17,21 @@ forward per step), with the same per-game streams and so the same games as :func
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+from .agents.registry import AGENTS, PLUGINS, Agent, AgentFactory, BuiltinAgent, MCTSAgent, make_agent, register_agent
+from .config import CONF_DIR, ConfigError, check_group_choices, check_renamed
 
-
-class Agent(Protocol):
-    def reset(self, seat: int, rng: np.ndarray) -> None: ...
-
-    def act(self, state: np.ndarray) -> int: ...
-
-
-AgentFactory = Callable[[Any], Agent]
-AGENTS: dict[str, AgentFactory] = {}
-#: agent name -> module that calls register_agent(name, ...) when imported (agents owned by other rooms)
-PLUGINS: dict[str, str] = {"checkpoint": "pomrl.a3c.checkpoint_agent"}
-
-
-def register_agent(name: str, factory: AgentFactory) -> None:
-    """Make ``make_agent(name, cfg)`` call ``factory(cfg)`` (``cfg``: the whole evaluate config)."""
-    AGENTS[name] = factory
-
-
-def make_agent(name: str, cfg: Any) -> Agent:
-    """Build the agent ``name`` from the evaluate config; ValueError (one line) for an unknown name."""
-    if name not in AGENTS and name in PLUGINS:
-        try:
-            importlib.import_module(PLUGINS[name])
-        except ImportError as e:
-            raise ValueError(f"agent {name!r} is not available ({PLUGINS[name]}: {e})") from None
-    if name not in AGENTS:
-        raise ValueError(f"unknown agent {name!r}; expected one of {sorted(set(AGENTS) | set(PLUGINS))}")
-    return AGENTS[name](cfg)
-
-
-class BuiltinAgent:
-    """One of the compiled agents of :mod:`pomrl.agents` (static, random, simple, safe_random)."""
-
-    def __init__(self, name: str):
-        from .agents import MEMORY_SIZE, opponent_id
-
-        self.name = name
-        self.kind = opponent_id(name)
-        self.mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
-        self.seat = 0
-        self.rng = np.zeros(1, dtype=np.uint64)
-
-    def reset(self, seat: int, rng: np.ndarray) -> None:
-        from .agents import reset_memory
-
-        self.seat, self.rng = int(seat), rng
-        reset_memory(self.mem)
-
-    def act(self, state: np.ndarray) -> int:
-        from .agents import act
-
-        return int(act(self.kind, state, self.seat, self.mem, self.rng))
-
-
-class MCTSAgent:
-    """UCT (:class:`pomrl.mcts.UCTSearch`) drawing from the game's stream for its seat."""
-
-    def __init__(
-        self,
-        rollouts: int,
-        depth: int,
-        c: float,
-        tie_mode: str,
-        opponent_model: str = "random",
-        rollout_opponent_model: str | None = None,
-    ):
-        from .mcts import UCTSearch
-
-        self.name = "mcts"
-        self.search = UCTSearch(
-            rollouts, depth, c, tie_mode, opponent=opponent_model, rollout_opponent=rollout_opponent_model
-        )
-        self.seat = 0
-        self.rng = np.zeros((1, 1), dtype=np.uint64)
-
-    def reset(self, seat: int, rng: np.ndarray) -> None:
-        self.seat, self.rng = int(seat), rng.reshape(1, 1)
-
-    def act(self, state: np.ndarray) -> int:
-        return int(self.search.search(state[None], [self.seat], rngs=self.rng)[0][0])
-
-
-def _make_mcts(cfg: Any) -> Agent:
-    demo = cfg.demo
-    if demo.get("rollout_policy", "random") != "random":
-        raise ValueError(
-            f"demo.rollout_policy={demo.rollout_policy!r}: evaluate runs vanilla UCT (random rollouts) only"
-        )
-    models = []
-    for key in ("opponent_model", "rollout_opponent_model"):
-        m = cfg.get(key, None)
-        models.append(str(cfg.opp.name) if m == "same" else (None if m is None else str(m)))
-    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, models[0] or "random", models[1])
-
-
-register_agent("mcts", _make_mcts)
-for _name in ("static", "random", "simple", "safe_random"):
-    register_agent(_name, lambda cfg, _n=_name: BuiltinAgent(_n))
+__all__ = ["AGENTS", "PLUGINS", "Agent", "AgentFactory", "BuiltinAgent", "MCTSAgent", "make_agent", "register_agent"]
+__all__ += ["CONF_DIR", "evaluate", "play_match", "summarize", "last_line", "mean_ci95", "main"]
 
 
 def new_match_result(games: int) -> dict[str, np.ndarray]:
@@ -399,16 +300,13 @@ def _fail(msg: str) -> None:
     sys.exit(2)
 
 
-def _check_group_choices(argv: list[str]) -> None:
-    """One-line errors for unknown config group options (Hydra's own message spans several lines)."""
-    for arg in argv:
-        for group in ("opp", "env", "demo"):
-            if arg.startswith(f"{group}="):
-                choice = arg.split("=", 1)[1]
-                if not (CONF_DIR / group / f"{choice}.yaml").is_file():
-                    options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-                    what = "opponent" if group == "opp" else f"{group} config"
-                    _fail(f"unknown {what} {choice!r}; expected one of {options}")
+def _check_group_choices(argv: list[str], config_name: str = "evaluate") -> None:
+    """One-line errors for unknown config group options and renamed keys (:func:`pomrl.config.check_group_choices`;
+    Hydra's own message spans several lines)."""
+    try:
+        check_group_choices(argv, config_name)
+    except ConfigError as e:
+        _fail(str(e))
 
 
 def main() -> None:
@@ -421,6 +319,7 @@ def main() -> None:
     @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
     def app(cfg) -> None:
         try:
+            check_renamed(cfg, "evaluate")
             evaluate(cfg, HydraConfig.get().runtime.output_dir)
         except ValueError as e:
             _fail(str(e))

@@ -1,7 +1,7 @@
 """Watch a game: ``python -m pomrl.play [agent=simple opp=simple seed=0 gif=PATH replay=PATH ascii=true fps=4]``.
 
 Plays ``games`` games of ``agent`` against ``opp`` (config ``conf/play.yaml`` with the groups ``env``, ``opp``,
-``demo``; agents come from :func:`pomrl.evaluate.make_agent`, so every agent of ``pomrl.evaluate`` works here,
+``demo``; agents come from :func:`pomrl.agents.registry.make_agent`, so every agent of ``pomrl.evaluate`` works here,
 ``checkpoint`` with ``ckpt=PATH`` included). Seats and random streams follow ``pomrl.evaluate``: with
 ``seat=alternate`` game ``g`` puts the agent in seat ``g % 2`` (game 0: the agent is agent 0, drawn blue), its
 board comes from stream ``3g`` and seat ``k``'s agent draws from stream ``3g + 1 + k`` of
@@ -30,7 +30,9 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .evaluate import CONF_DIR, _check_group_choices, _fail, make_agent
+from .agents.registry import make_agent
+from .config import CONF_DIR, check_renamed
+from .evaluate import _check_group_choices, _fail
 
 CLEAR = "\x1b[H\x1b[2J"
 
@@ -246,11 +248,12 @@ def main() -> None:
     """Entry point: validate the group choices, then run the Hydra app."""
     import hydra
 
-    _check_group_choices(sys.argv[1:])
+    _check_group_choices(sys.argv[1:], "play")
 
     @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base="1.3")
     def app(cfg) -> None:
         try:
+            check_renamed(cfg, "play")
             if cfg.replay_in is not None:
                 watch_replay(cfg)
             else:

@@ -19,34 +19,8 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
-GROUPS = ("env", "opp", "demo", "algo", "model", "logger", "variant")
-INT_KEYS = ("total_frames", "workers", "k", "rollouts", "seed", "stats_window")
-AUTO = "auto"  # resume=auto: a sweep job continues its own run dir (make sweep EXP=... RESUME=<sweep dir>)
-
-
-def _run_dir(resume: Any, default: str) -> str:
-    """Hydra's run dir: the resumed run's own directory, else the default pattern (also for ``resume=auto``, which
-    only means something in a sweep, whose jobs use ``hydra.sweep.dir``)."""
-    return str(resume) if resume not in (None, "", "null", "None", AUTO) else default
-
-
-PAPER_WORKERS = 24  # the paper's A3C workers (24 CPU cores)
-
-
-def _paper_share(k: Any) -> float:
-    """The paper's demonstrator share of the gradient pushes: k of its 24 workers (conf/variant/paper.yaml)."""
-    return int(k) / PAPER_WORKERS
-
-
-def _default_workers(k: Any) -> int:
-    """The default worker count: 2 (this machine's cores), and always one more than the demonstrators."""
-    return max(2, int(k) + 1)
-
-
-OmegaConf.register_new_resolver("pomrl_run_dir", _run_dir, replace=True)
-OmegaConf.register_new_resolver("pomrl_default_workers", _default_workers, replace=True)
-OmegaConf.register_new_resolver("pomrl_paper_share", _paper_share, replace=True)
+from .config import AUTO, CONF_DIR, ConfigError, check_renamed, normalise
+from .config import check_group_choices as _check_choices
 
 
 def budget_spent(counters: dict[str, Any], cfg: dict[str, Any]) -> str | None:
@@ -88,34 +62,9 @@ def job_command() -> list[str]:
     return cmd
 
 
-class ConfigError(ValueError):
-    """A bad configuration (exit status 2)."""
-
-
 def check_group_choices(argv: list[str]) -> None:
-    """Reject ``group=name`` overrides whose ``conf/<group>/<name>.yaml`` does not exist (one line, not Hydra's
-    multi-line report). Sweep lists (``opp=static,simple``) are checked item by item; sweep functions are left
-    to Hydra."""
-    for arg in argv:
-        if "=" not in arg or arg.startswith(("-", "+", "~", "hydra")):
-            continue
-        key, value = arg.split("=", 1)
-        if key not in GROUPS or "(" in value:
-            continue
-        options = sorted(p.stem for p in (CONF_DIR / key).glob("*.yaml"))
-        for item in value.split(","):
-            if item not in options and item != "null":
-                what = "opponent" if key == "opp" else key
-                raise ConfigError(f"unknown {what} {item!r} ({key}=); expected one of {options}")
-
-
-def normalise(cfg: dict[str, Any]) -> dict[str, Any]:
-    """Accept integral floats for integer keys (``total_frames=2e6``)."""
-    for key in INT_KEYS:
-        v = cfg.get(key)
-        if isinstance(v, float) and v.is_integer():
-            cfg[key] = int(v)
-    return cfg
+    """The train root's check of the command line (:func:`pomrl.config.check_group_choices`)."""
+    _check_choices(argv, "config")
 
 
 def _remove_if_empty(run_dir: Path) -> None:
@@ -139,6 +88,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     made_by_hydra = not any(run_dir.iterdir())  # Hydra creates the run dir before calling us
     try:
         cfg = normalise(OmegaConf.to_container(dcfg, resolve=True))
+        check_renamed(cfg, "config")
         if cfg.get("resume") == AUTO:
             spent = auto_resume(cfg, run_dir)
             if spent:

@@ -3,8 +3,6 @@ episode statistics, rendering and the factory."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
@@ -15,7 +13,6 @@ from pomrl.sim import state_from_json, step
 from pomrl.sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP, STATE_SIZE
 
 OPPONENTS = ["static", "random", "simple", "safe_random"]
-REPO = Path(__file__).resolve().parents[2]
 
 
 def random_actions(seed, T, B):
@@ -253,7 +250,9 @@ def test_make_env_from_dict_and_hydra_config():
     assert env.batch_size == torch.Size([3]) and env.opponent == "random"
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.load(REPO / "conf" / "env" / "mini_pommerman.yaml")
+    from pomrl.config import CONF_DIR
+
+    cfg = OmegaConf.load(CONF_DIR / "env" / "mini_pommerman.yaml")
     env = make_env(cfg, opponent={"name": "simple"}, num_envs=2)
     assert env.batch_size == torch.Size([2]) and env.opponent == "simple"
     assert env.reset()["state"].shape == (2, STATE_SIZE)

@@ -171,7 +171,7 @@ def test_failing_worker_stops_the_run_with_its_traceback(tmp_path):
 def test_one_worker_with_the_torchrl_collector_runs_to_its_frame_budget(tmp_path):
     from pomrl.a3c.runner import run_training
 
-    cfg = compose_cfg(*TINY, "workers=1", "k=0", "algo.rollout=collector", "total_frames=400")
+    cfg = compose_cfg(*TINY, "workers=1", "k=0", "algo.collect=collector", "total_frames=400")
     res = run_training(cfg, tmp_path, stream=open(os.devnull, "w"))
     assert res.status == "finished", res.error
     assert res.frames >= 400 and res.updates == res.frames // 20

@@ -19,14 +19,9 @@ TARGET_FPS = 5000.0
 
 
 def _compose(*overrides: str) -> dict:
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
+    from ..config import compose
 
-    from ..train import CONF_DIR, normalise
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=list(overrides))
-    return normalise(OmegaConf.to_container(cfg, resolve=True))
+    return compose("config", overrides)
 
 
 def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tuple[float, float, dict]:

@@ -1,7 +1,8 @@
-"""The ``checkpoint`` agent of :mod:`pomrl.evaluate`: a trained policy read from a training checkpoint, and the
-batched evaluation that every training run and ``pomrl.evaluate agent=checkpoint`` use.
+"""The ``checkpoint`` agent of :mod:`pomrl.agents.registry` (``pomrl.evaluate``, ``pomrl.play``): a trained policy
+read from a training checkpoint, and the batched evaluation that every training run and ``pomrl.evaluate
+agent=checkpoint`` use.
 
-Imported by ``pomrl.evaluate.make_agent("checkpoint", cfg)`` (its ``PLUGINS`` hook); reads ``cfg.ckpt`` (a
+Imported by ``pomrl.agents.registry.make_agent("checkpoint", cfg)`` (its ``PLUGINS`` hook); reads ``cfg.ckpt`` (a
 checkpoint file, a shipped model, or a run directory, meaning its ``final.pt`` if present, else its ``last.pt``)
 and ``cfg.policy_mode`` (``greedy``, the default: the most likely action; ``sample``: draw from the softmax by
 inverse CDF with the game's own random stream, so a seeded evaluation is reproducible).
@@ -15,7 +16,6 @@ feature tracker per game (:class:`pomrl.checkpoint.CheckpointPolicy` slots), so 
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from ..agents import MEMORY_SIZE, act, opponent_id, reset_memory
+from ..agents.registry import register_agent
 from ..checkpoint import CheckpointPolicy, load_policy, policy_from_weights
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, STATE_SIZE, start_mode_id, tie_mode_id
 from ..sim.core import is_done, new_workspace, step_ws
@@ -229,17 +230,4 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter)
 
 
-def _register() -> None:
-    """Register with every loaded copy of the evaluate module: under ``python -m pomrl.evaluate`` the running
-    registry is ``__main__``, not the ``pomrl.evaluate`` that an import here would create."""
-    from .. import evaluate
-
-    copies = {id(evaluate): evaluate}
-    main = sys.modules.get("__main__")
-    if getattr(getattr(main, "__spec__", None), "name", None) == "pomrl.evaluate":
-        copies[id(main)] = main
-    for mod in copies.values():
-        mod.register_agent("checkpoint", make_checkpoint_agent)
-
-
-_register()
+register_agent("checkpoint", make_checkpoint_agent)

@@ -28,7 +28,7 @@ RESUME_MUTABLE = {
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
-ROLLOUT_MODES = ("loop", "collector")
+COLLECT_MODES = ("loop", "collector")
 LOGGERS = ("csv", "tensorboard")
 
 
@@ -117,8 +117,10 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _num(algo, "weight_decay", 0.0, "algo.")
     if algo.get("max_grad_norm") is not None:
         _num(algo, "max_grad_norm", 0.0, "algo.", strict=True)
-    if algo.get("rollout") not in ROLLOUT_MODES:
-        raise ValueError(f"algo.rollout must be one of {list(ROLLOUT_MODES)}, got {algo.get('rollout')!r}")
+    if "rollout" in algo:
+        raise ValueError("algo.rollout is now algo.collect (loop | collector)")
+    if algo.get("collect") not in COLLECT_MODES:
+        raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
     model_options(cfg["model"])
 
     backend = cfg["logger"].get("backend")
@@ -193,6 +195,18 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], pre
     return out
 
 
+def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``), so a run saved
+    before a rename resumes."""
+    saved = dict(saved)
+    algo = saved.get("algo")
+    if isinstance(algo, Mapping) and "rollout" in algo and "collect" not in algo:
+        algo = dict(algo)
+        algo["collect"] = algo.pop("rollout")
+        saved["algo"] = algo
+    return saved
+
+
 def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, Any]:
     """Load ``<run_dir>/last.pt`` and check the config; returns the checkpoint. ValueError (one line) if the
     directory or its checkpoint is missing or unreadable, or its config differs (other than budgets and
@@ -205,6 +219,7 @@ def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, A
     if not (run_dir / LAST).is_file():
         raise ValueError(f"resume={run_dir}: no checkpoint {run_dir / LAST}")
     ckpt = load_checkpoint(run_dir / LAST)
+    ckpt["config"] = upgrade_saved_config(ckpt["config"])
     diffs = config_differences(ckpt["config"], current)
     if diffs:
         key = diffs[0]

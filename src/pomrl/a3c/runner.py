@@ -182,7 +182,7 @@ def run_training(
             cfg=cfg,
             env_factory=env_factory,
             demo_factory=demo_factory,
-            extra={"demo_replay": replay} if replay is not None else {},
+            demo_replay=replay,
         )
         for r in range(workers)
     ]

@@ -99,11 +99,6 @@ def demo_share_weight(target: float, fraction: float) -> float:
     return min(1.0, target * (1.0 - fraction) / (fraction * (1.0 - target)))
 
 
-def share_model(model: nn.Module) -> nn.Module:
-    """Move ``model``'s parameters and buffers to shared memory (in place); returns it."""
-    return model.share_memory()
-
-
 def push_gradients(local: nn.Module, shared: nn.Module) -> None:
     """Point the shared parameters' ``.grad`` at the local gradients (re-pointed on every update: each backward
     allocates new grad tensors, so assigning once would go stale)."""

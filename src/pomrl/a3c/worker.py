@@ -24,7 +24,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -57,7 +57,7 @@ class WorkerSpec:
     cfg: dict[str, Any]
     env_factory: Callable[..., EnvBase]
     demo_factory: Callable[..., TensorDictModuleBase] | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    demo_replay: Any = None  # the shared DemoReplay (algo.demo_replay > 0), else None
 
 
 def worker_stream_seeds(seed: int) -> np.ndarray:
@@ -189,10 +189,10 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     max_norm = algo.get("max_grad_norm")
     extra = behaviour.window_keys() if hasattr(behaviour, "window_keys") else ((), ())
     root_keys, next_keys = step_keys(masked, spec.is_demo, losses.imitation.target != "action", safe, extra)
-    replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
+    replay = spec.demo_replay
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
-    use_collector = algo.get("rollout", "loop") == "collector"
+    use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
         batches = iter(collector)

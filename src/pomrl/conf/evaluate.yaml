@@ -11,9 +11,9 @@ agent: mcts                 # mcts | simple | static | random | safe_random | ch
 games: 200                  # number of games; game g: the agent plays seat g % 2
 seed: 0                     # boards and every agent's random stream derive from it (game g owns its streams)
 rollouts: 75                # UCT rollouts per move for agent=mcts (demo.rollouts follows it); paper: 75, 150
-opponent_model: random      # how agent=mcts simulates the opponent in its search: random (paper) | static | simple
-                            # | safe_random | same (= the real opponent, an ablation)
-rollout_opponent_model: null  # the opponent model in the rollouts only (null: as opponent_model)
+rollout_opponent_model: null  # agent=mcts: the opponent model in the rollouts only (null: as demo.opponent_model);
+                            # demo.opponent_model (the demo group) is how the search moves the opponent: random
+                            # (paper) | static | simple | safe_random; the real opponent: demo.opponent_model='${opp.name}'
 ckpt: null                  # agent=checkpoint: a checkpoint / models/<name>.pt file, or a run dir (its final.pt, else last.pt)
 policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sample (softmax draw from the game's stream)
 action_filter: null         # agent=checkpoint: null = the network's own model.action_filter | none | safe (override,

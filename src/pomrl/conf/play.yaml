@@ -17,7 +17,6 @@ seed: 0                     # boards and every agent's random stream derive from
 games: 1                    # number of games; game g puts the agent in seat `seat` (alternate: g % 2)
 seat: alternate             # alternate (game g: seat g % 2, so game 0 is agent 0 = blue) | 0 | 1
 rollouts: 75                # UCT rollouts per move for agent=mcts (demo.rollouts follows it); paper: 75, 150
-opponent_model: random      # how agent=mcts simulates the opponent in its search (see conf/evaluate.yaml)
 k: null                     # unused by play (accepted so that `make play k=...` composes)
 max_steps: 800              # stop a game after this many steps (800: the rules' limit; fewer: result Incomplete)
 ascii: true                 # redraw the board in the terminal after every step (false: only the result lines)
