@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
-# paper aliases and run knobs (empty = the config's default); `make train` trains conf/variant/$(variant).yaml
+# paper aliases and run knobs (empty = the config's default); `make train` trains src/pomrl/conf/variant/$(variant).yaml
 variant ?= fast_static
 opp ?=
 k ?=

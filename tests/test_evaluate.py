@@ -182,3 +182,14 @@ def ev_alive(seat: int) -> int:
     from pomrl.sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS
 
     return OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE
+
+
+def test_demo_opponent_model_is_the_search_opponent_model():
+    """One key: demo.opponent_model (as in training) sets the mcts agent's opponent model."""
+    agent = ev.make_agent("mcts", _compose("agent=mcts", "rollouts=4", "demo.opponent_model=static"))
+    assert (agent.search.opponent, agent.search.rollout_opponent) == ("static", "static")
+    agent = ev.make_agent("mcts", _compose("agent=mcts", "opp=simple", "demo.opponent_model=${opp.name}"))
+    assert agent.search.opponent == "simple"
+    with pytest.raises(ValueError, match="trained during training only"):
+        ev.make_agent("mcts", _compose("agent=mcts", "demo.opponent_model=learned"))
+    assert "opponent_model" not in _compose()

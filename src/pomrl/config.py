@@ -46,7 +46,7 @@ def _run_dir(resume: Any, default: str) -> str:
 
 
 def _paper_share(k: Any) -> float:
-    """The paper's demonstrator share of the gradient pushes: k of its 24 workers (conf/variant/paper.yaml)."""
+    """The paper's demonstrator share of the gradient pushes: k of its 24 workers (pomrl/conf/variant/paper.yaml)."""
     return int(k) / PAPER_WORKERS
 
 

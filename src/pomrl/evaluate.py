@@ -1,7 +1,7 @@
 """Evaluate an agent: ``python -m pomrl.evaluate agent=mcts opp=simple games=200 [rollouts=150 seed=0]``.
 
-Plays ``games`` games of ``agent`` against ``opp`` (config ``conf/evaluate.yaml`` with the groups ``env``, ``opp``,
-``demo``), in the env group's mode (paper by default: random corners, every tie -1). Game ``g`` puts the agent
+Plays ``games`` games of ``agent`` against ``opp`` (config ``pomrl/conf/evaluate.yaml`` with the groups ``env``,
+``opp``, ``demo``), in the env group's mode (paper by default: random corners, every tie -1). Game ``g`` puts the agent
 in seat ``g % 2``; its board comes from stream ``3g`` and seat ``k``'s agent draws from stream ``3g + 1 + k`` of
 ``make_rngs(seed, 3 * games)`` (the convention of :func:`pomrl.agents.match.play_games`, so built-in pairings
 give the same games there and here). Prints the counts and, as its last line, exactly

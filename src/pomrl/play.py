@@ -1,6 +1,6 @@
 """Watch a game: ``python -m pomrl.play [agent=simple opp=simple seed=0 gif=PATH replay=PATH ascii=true fps=4]``.
 
-Plays ``games`` games of ``agent`` against ``opp`` (config ``conf/play.yaml`` with the groups ``env``, ``opp``,
+Plays ``games`` games of ``agent`` against ``opp`` (config ``pomrl/conf/play.yaml`` with the groups ``env``, ``opp``,
 ``demo``; agents come from :func:`pomrl.agents.registry.make_agent`, so every agent of ``pomrl.evaluate`` works here,
 ``checkpoint`` with ``ckpt=PATH`` included). Seats and random streams follow ``pomrl.evaluate``: with
 ``seat=alternate`` game ``g`` puts the agent in seat ``g % 2`` (game 0: the agent is agent 0, drawn blue), its

@@ -1,6 +1,6 @@
 """Train A3C / PI-A3C: ``python -m pomrl.train [opp=static] [k=1] [rollouts=75] [seed=0] [key=value ...]``.
 
-Reads top to bottom: check the command line's config-group choices, let Hydra compose ``conf/config.yaml``,
+Reads top to bottom: check the command line's config-group choices, let Hydra compose ``pomrl/conf/config.yaml``,
 validate the whole config (and the resumed run, with ``resume=<run dir>``) before any process starts or any
 file is written, write ``config.yaml`` into the run directory, run the Hogwild workers
 (:func:`pomrl.a3c.runner.run_training`), report.

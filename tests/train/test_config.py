@@ -136,3 +136,32 @@ def test_auto_resume_continues_an_unfinished_run_and_skips_a_spent_one(tmp_path)
     save_checkpoint(tmp_path / "last.pt", {**payload, "counters": {"frames": 10, "wall_s": 101.0}})
     c = dict(cfg)
     assert "budget is spent" in auto_resume(c, tmp_path) and c["resume"] is None
+
+
+def test_renamed_keys_and_a_users_config_dir(tmp_path):
+    from pomrl.config import ConfigError
+    from pomrl.config import check_group_choices as check
+
+    with pytest.raises(ConfigError, match=r"^algo.rollout= is now algo.collect="):
+        check(["algo.rollout=collector"], "config")
+    with pytest.raises(ConfigError, match=r"^opponent_model= is now demo.opponent_model="):
+        check(["+opponent_model=static"], "evaluate")
+    with pytest.raises(ValueError, match="algo.rollout is now algo.collect"):
+        cfg = compose_cfg()
+        cfg["algo"]["rollout"] = "loop"
+        validate_train_config(cfg)
+    (tmp_path / "opp").mkdir()
+    (tmp_path / "opp" / "statue.yaml").write_text("name: static\n")
+    with pytest.raises(ConfigError, match="unknown opponent 'statue'"):
+        check(["opp=statue"], "evaluate")
+    check(["--config-dir", str(tmp_path), "opp=statue"], "evaluate")
+    check([f"--config-dir={tmp_path}", "opp=static,statue"], "config")
+
+
+def test_a_run_saved_with_algo_rollout_resumes_as_algo_collect():
+    from pomrl.a3c.config import upgrade_saved_config
+
+    cfg = compose_cfg()
+    old = copy.deepcopy(cfg)
+    old["algo"]["rollout"] = old["algo"].pop("collect")
+    assert config_differences(upgrade_saved_config(old), cfg) == []

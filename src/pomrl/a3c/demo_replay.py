@@ -54,7 +54,7 @@ from ..features.planes import (
 )
 from ..sim.constants import NUM_ACTIONS, N
 
-#: the replay options (conf/algo/pi_a3c.yaml); demo_replay 0 = no replay (the paper)
+#: the replay options (pomrl/conf/algo/pi_a3c.yaml); demo_replay 0 = no replay (the paper)
 REPLAY_DEFAULTS = {
     "demo_replay": 0,
     "demo_replay_batch": 64,

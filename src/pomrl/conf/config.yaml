@@ -1,14 +1,14 @@
 # train root config: python -m pomrl.train [opp=static] [k=1] [rollouts=75] [seed=0] [key=value ...]
 # (make train opp=static k=3 rollouts=75 seed=1 ARGS="workers=4 total_frames=2e6"). Docs: docs/training.md
 defaults:
-  - env: mini_pommerman     # conf/env: the game (num_envs = games per worker)
-  - opp: static             # conf/opp: the opponent (static | random | simple | safe_random); `opp=simple`
-  - demo: mcts              # conf/demo: the demonstrator of workers 0..k-1 (unused when k=0)
-  - algo: pi_a3c            # conf/algo: loss weights, t_max, optimiser (pi_a3c | a3c)
-  - model: paper            # conf/model: the network
-  - logger: csv             # conf/logger: csv | tensorboard
+  - env: mini_pommerman     # pomrl/conf/env: the game (num_envs = games per worker)
+  - opp: static             # pomrl/conf/opp: the opponent (static | random | simple | safe_random); `opp=simple`
+  - demo: mcts              # pomrl/conf/demo: the demonstrator of workers 0..k-1 (unused when k=0)
+  - algo: pi_a3c            # pomrl/conf/algo: loss weights, t_max, optimiser (pi_a3c | a3c)
+  - model: paper            # pomrl/conf/model: the network
+  - logger: csv             # pomrl/conf/logger: csv | tensorboard
   - _self_
-  - variant: null           # conf/variant: a named method of the paper's figures (a3c, pi_a3c_r75, ...); after _self_, so it sets k/rollouts
+  - variant: null           # pomrl/conf/variant: a named method of the paper's figures (a3c, pi_a3c_r75, ...); after _self_, so it sets k/rollouts
   - override hydra/job_logging: none   # Hydra writes no log: the run writes its own train.log
   - override hydra/hydra_logging: none
 
@@ -35,7 +35,7 @@ eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) 
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
 
 env:
-  num_envs: 32            # games per worker (overrides conf/env's 16): 32 x t_max 10 = 320-frame updates, the
+  num_envs: 32            # games per worker (overrides pomrl/conf/env's 16): 32 x t_max 10 = 320-frame updates, the
                           # fastest shape measured on 2 cores (docs/training.md); paper: 1 game per worker
 
 hydra:

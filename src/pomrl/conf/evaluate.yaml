@@ -3,7 +3,7 @@
 #   make evaluate ARGS="agent=mcts opp=static games=200"
 defaults:
   - env: mini_pommerman     # start_mode / tie_mode: random_corners + paper by default (the paper's mode)
-  - opp: static             # the opponent: static | random | simple | safe_random (conf/opp/)
+  - opp: static             # the opponent: static | random | simple | safe_random (pomrl/conf/opp/)
   - demo: mcts              # the UCT parameters of agent=mcts (rollouts, depth, c)
   - _self_
 

@@ -4,7 +4,7 @@
 #   python -m pomrl.play replay_in=game.jsonl.gz gif=again.gif                        (watch a saved game)
 defaults:
   - env: mini_pommerman     # start_mode / tie_mode: random_corners + paper by default (the paper's mode)
-  - opp: simple             # the opponent: static | random | simple | safe_random (conf/opp/)
+  - opp: simple             # the opponent: static | random | simple | safe_random (pomrl/conf/opp/)
   - demo: mcts              # the UCT parameters of agent=mcts (rollouts, depth, c)
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled

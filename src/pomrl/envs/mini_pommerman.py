@@ -222,7 +222,7 @@ def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommerman
     Recognised keys: ``num_envs, opponent, start_mode, tie_mode, learner_seat, seed, device, safe_mask,
     opponent_action``. ``max_steps`` may be
     present but must be 800 (fixed by the rules). An ``opponent`` given as a mapping with a ``name`` (the
-    ``conf/opp`` group) is accepted. Unknown keys raise ValueError.
+    ``pomrl/conf/opp`` group) is accepted. Unknown keys raise ValueError.
     """
     kw: dict[str, Any] = {}
     if cfg_or_kwargs is not None:

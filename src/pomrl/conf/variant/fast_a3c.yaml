@@ -1,5 +1,5 @@
 # @package _global_
-# plain A3C, with the recipe (conf/variant/recipe.yaml)
+# plain A3C, with the recipe (pomrl/conf/variant/recipe.yaml)
 defaults:
   - recipe
   - _self_

@@ -1,5 +1,5 @@
 # @package _global_
-# PI-A3C, 6 demonstrators at 150 rollouts (Figure 3c), with the recipe (conf/variant/recipe.yaml)
+# PI-A3C, 6 demonstrators at 150 rollouts (Figure 3c), with the recipe (pomrl/conf/variant/recipe.yaml)
 defaults:
   - recipe
   - _self_

@@ -1,5 +1,5 @@
 # @package _global_
-# PI-A3C, 1 demonstrator at 75 rollouts, with the recipe (conf/variant/recipe.yaml)
+# PI-A3C, 1 demonstrator at 75 rollouts, with the recipe (pomrl/conf/variant/recipe.yaml)
 defaults:
   - recipe
   - _self_

@@ -1,5 +1,5 @@
 # @package _global_
-# The recipe's preset against the rule-based SimpleAgent: conf/variant/recipe.yaml, k and budget below; long runs
+# The recipe's preset against the rule-based SimpleAgent: pomrl/conf/variant/recipe.yaml, k and budget below; long runs
 # go in pieces with resume= (docs/results.md, "The recipe").
 defaults:
   - recipe

@@ -1,5 +1,5 @@
 # @package _global_
-# The recipe's preset against Static (`make train`): conf/variant/recipe.yaml, k and budget below.
+# The recipe's preset against Static (`make train`): pomrl/conf/variant/recipe.yaml, k and budget below.
 # Measured in docs/results.md ("The recipe"); the paper's own setting is `variant=paper_pi_a3c_r75`.
 defaults:
   - recipe

@@ -1,5 +1,5 @@
 # @package _global_
-# plain A3C, with the paper's setting (conf/variant/paper.yaml)
+# plain A3C, with the paper's setting (pomrl/conf/variant/paper.yaml)
 defaults:
   - paper
   - _self_

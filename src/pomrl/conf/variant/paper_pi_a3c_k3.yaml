@@ -1,5 +1,5 @@
 # @package _global_
-# PI-A3C, 3 demonstrators at 150 rollouts (Figure 3c), with the paper's setting (conf/variant/paper.yaml)
+# PI-A3C, 3 demonstrators at 150 rollouts (Figure 3c), with the paper's setting (pomrl/conf/variant/paper.yaml)
 defaults:
   - paper
   - _self_

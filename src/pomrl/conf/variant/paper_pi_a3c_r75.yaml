@@ -1,5 +1,5 @@
 # @package _global_
-# PI-A3C, 1 demonstrator at 75 rollouts, with the paper's setting (conf/variant/paper.yaml)
+# PI-A3C, 1 demonstrator at 75 rollouts, with the paper's setting (pomrl/conf/variant/paper.yaml)
 defaults:
   - paper
   - _self_

@@ -1,5 +1,5 @@
 # @package _global_
-# The recipe (issue 11): what learns on 2 cores. Every deviation from the paper (conf/variant/paper.yaml) is here,
+# The recipe (issue 11): what learns on 2 cores. Every deviation from the paper (pomrl/conf/variant/paper.yaml) is here,
 # each with its own row in docs/results.md's ablation table. Used by fast_*. k and the opponent are left free.
 algo:
   name: pi_a3c            # with k = 0 exactly A3C
