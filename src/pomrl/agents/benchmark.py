@@ -7,7 +7,7 @@
   step; board generation at each game start included) with :func:`pomrl.agents.match.play_games`.
 
 Every figure is the median of several repeats in one process on one core. The reference figures are from
-tests/data/reference_speed.json (Python 3.11 reference, same kind of 2-core VM) and architecture.md (C++ anchor).
+pomrl/data/reference_speed.json (Python 3.11 reference, same kind of 2-core VM) and architecture.md (C++ anchor).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def _time_acts(kind, states, seats, mems, rng, reps):
 
 
 def _reference() -> dict:
-    path = Path(__file__).resolve().parents[3] / "tests" / "data" / "reference_speed.json"
+    path = Path(__file__).resolve().parents[1] / "data" / "reference_speed.json"  # ships with the package
     try:
         return json.loads(path.read_text())["python311_numpy2"]
     except (OSError, KeyError, ValueError):
