@@ -14,7 +14,9 @@ interpreter's setuptools, no index) and installed with the running pip (``pip --
 test checks that ``pomrl`` is imported from the new venv. Trace files come from the repository's ``tests/data``
 (passed as arguments, as a user passes their own files).
 
-A fresh install has no numba cache, so the first commands compile (minutes on a loaded 2-core machine): ``slow``.
+A fresh install has no numba cache, so the first commands compile everything they call (on the shared 2-core
+development machine, loaded by other jobs, the first ``pomrl.evaluate`` took about 13 minutes at ``nice -n 19``;
+each command may take up to an hour before it counts as hung): ``slow``.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "tests" / "data"
 
 
-def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 900.0) -> subprocess.CompletedProcess:
+def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 3600.0) -> subprocess.CompletedProcess:
     p = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert p.returncode == 0, f"{' '.join(map(str, cmd))} exited {p.returncode}\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}"
     return p
@@ -79,7 +81,7 @@ def venv(tmp_path_factory) -> dict:
 def test_the_installed_package_runs_from_anywhere(venv):
     py, env, work, tmp = venv["python"], venv["env"], venv["work"], venv["tmp"]
 
-    def run(*args: str, cmd: list[str] | None = None, timeout: float = 900.0) -> subprocess.CompletedProcess:
+    def run(*args: str, cmd: list[str] | None = None, timeout: float = 3600.0) -> subprocess.CompletedProcess:
         return _run((cmd or [py]) + list(args), work, env, timeout)
 
     # the package (and its configs) come from the new venv, not from the repository
