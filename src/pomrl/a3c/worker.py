@@ -24,7 +24,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -59,7 +59,7 @@ class WorkerSpec:
     cfg: dict[str, Any]
     env_factory: Callable[..., EnvBase]
     demo_factory: Callable[..., TensorDictModuleBase] | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    demo_replay: Any = None  # the shared DemoReplay (algo.demo_replay > 0), else None
 
 
 def worker_stream_seeds(seed: int) -> np.ndarray:
@@ -192,11 +192,11 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     extra = behaviour.window_keys() if hasattr(behaviour, "window_keys") else ((), ())
     soft = losses.imitation.target != "action"
     root_keys, next_keys = step_keys(masked, spec.is_demo, soft, needs_safe_mask(cfg), extra)
-    replay = spec.extra.get("demo_replay")  # the shared DemoReplay (algo.demo_replay > 0) or None
+    replay = spec.demo_replay
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
     leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
-    use_collector = algo.get("rollout", "loop") == "collector"
+    use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
         batches = iter(collector)

@@ -1,7 +1,7 @@
 # @package _global_
-# PI-A3C, 3 demonstrators at 150 rollouts (Figure 3c), with the paper's setting (conf/variant/paper.yaml)
+# PI-A3C, 3 demonstrators at 150 rollouts (Figure 3c), with the recipe (pomrl/conf/variant/recipe.yaml)
 defaults:
-  - paper
+  - recipe
   - _self_
 k: 3                      # demonstrator workers
 rollouts: 150             # MCTS rollouts per demonstrator move
