@@ -1,0 +1,91 @@
+"""Pinned results of the batched games (:mod:`pomrl.envs.games`): a fixed-seed sequence of resets and
+random-action steps, every output array hashed.
+
+The expected digests were recorded once from the code before issue 14's refactor (the compiled reset / step took
+some 20 arrays by position; now bundled in named tuples). A refactor must leave them as they are; only a
+deliberate change of the games' behaviour may re-record them (and says so in its commit).
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from pomrl.envs.games import make_games, reset_games, step_games
+
+_FIELDS = (
+    "obs",
+    "state",
+    "seat",
+    "mask",
+    "reward",
+    "done",
+    "ep_reward",
+    "outcome",
+    "suicide",
+    "kill",
+    "safe_mask",
+    "opp_action",
+)
+
+CASES = {
+    "static": {"opponent": "static"},
+    "random": {"opponent": "random"},
+    "simple": {"opponent": "simple"},
+    "safe_random": {"opponent": "safe_random"},
+    "simple_reference_seat1": {
+        "opponent": "simple",
+        "start_mode": "reference",
+        "tie_mode": "reference",
+        "learner_seat": 1,
+    },
+}
+
+
+def run_case(name: str, steps: int = 80, num_envs: int = 4) -> dict:
+    """Reset, then ``steps`` steps with random learner actions, resetting the finished games after each step;
+    returns the sha256 of every output of every call and a few totals."""
+    g = make_games(num_envs, seed=21, safe_mask=True, opponent_action=True, **CASES[name])
+    draws = np.random.default_rng(5)
+    h = hashlib.sha256()
+    rewards = 0.0
+    dones = kills = suicides = 0
+    out = reset_games(g)
+    for t in range(steps):
+        for f in _FIELDS:
+            h.update(np.ascontiguousarray(getattr(out, f)).tobytes())
+        out = step_games(g, draws.integers(0, 6, num_envs).astype(np.int64))
+        rewards += float(out.reward.sum())
+        dones += int(out.done.sum())
+        kills += int(out.kill.sum())
+        suicides += int(out.suicide.sum())
+        for f in _FIELDS:
+            h.update(np.ascontiguousarray(getattr(out, f)).tobytes())
+        if out.done.any():
+            out = reset_games(g, out.done[:, 0].copy())
+        elif t % 17 == 16:
+            out = reset_games(g, np.arange(num_envs) == t % num_envs)  # a partial reset of a running game
+    return {"sha256": h.hexdigest()[:24], "reward": rewards, "done": dones, "kill": kills, "suicide": suicides}
+
+
+# recorded from the code before the refactor (see the module docstring)
+EXPECTED: dict[str, dict] = {
+    "random": {"sha256": "0b94c361434ebf337e821f67", "reward": -1.0, "done": 13, "kill": 0, "suicide": 7},
+    "safe_random": {"sha256": "6350fc6895c636a8b9bfb546", "reward": -5.0, "done": 5, "kill": 0, "suicide": 5},
+    "simple": {"sha256": "5d3c34b52cfd92f9a44a5454", "reward": -6.0, "done": 6, "kill": 0, "suicide": 5},
+    "simple_reference_seat1": {
+        "sha256": "500e10249254992c4a29d493",
+        "reward": -15.0,
+        "done": 15,
+        "kill": 0,
+        "suicide": 15,
+    },
+    "static": {"sha256": "081f28c996e022255922b5ea", "reward": -5.0, "done": 5, "kill": 0, "suicide": 5},
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_games_are_pinned(name):
+    assert run_case(name) == EXPECTED[name]
