@@ -132,7 +132,8 @@ class UCTDemonstrator(TensorDictModuleBase):
             budgets = self.controller.budgets(danger[planner])
         rollouts = np.zeros(n, dtype=np.int64)
         if planner.all():
-            actions, visits, values = self.search.search(states, seats, budgets=budgets)
+            res = self.search.search(states, seats, budgets=budgets)
+            actions, visits, values = res.action, res.visits, res.values
             rollouts[:] = self.search.rollouts if budgets is None else budgets
         else:
             actions = np.zeros(n, dtype=np.int64)
@@ -142,9 +143,9 @@ class UCTDemonstrator(TensorDictModuleBase):
             if idx.size:  # game b keeps drawing from stream b
                 streams = self.search.streams(n)
                 sub = streams[idx]
-                a, v, q = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
+                res = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
                 streams[idx] = sub
-                actions[idx], visits[idx], values[idx] = a, v, q
+                actions[idx], visits[idx], values[idx] = res.action, res.visits, res.values
                 rollouts[idx] = self.search.rollouts if budgets is None else budgets
         shape = state.shape[:-1] if not unbatched else ()
         device = state.device
