@@ -14,6 +14,7 @@ from pomrl.a3c.metrics import COLUMNS, Metrics, adam_step_sizes, layer_parameter
 from pomrl.a3c.shared import SharedAdam
 from pomrl.a3c.worker import EpisodeTracker
 from pomrl.models import make_actor_critic
+from pomrl.objectives import a3c_loss, explained_variance, make_a3c_losses
 
 
 def window(done, reward, kill, outcome):
@@ -88,3 +89,59 @@ def test_adam_step_sizes_per_layer():
         n = sum(p.numel() for p in params)
         assert sizes[name] == pytest.approx(moved / n / 1e-3, rel=1e-3), name
         assert 0 < sizes[name] <= 1.0
+
+
+def test_explained_variance_on_a_hand_made_case():
+    targets = torch.tensor([1.0, 2.0, 3.0, 4.0])
+    # residuals 0, 0, 0, -2 -> Var 0.75; Var(targets) 1.25: EV = 1 - 0.75 / 1.25 = 0.4
+    values = torch.tensor([1.0, 2.0, 3.0, 6.0])
+    assert explained_variance(values, targets) == pytest.approx(0.4)
+    assert explained_variance(targets.clone(), targets) == pytest.approx(1.0)
+    assert explained_variance(torch.full((4,), 2.5), targets) == pytest.approx(0.0)  # the targets' mean
+    assert explained_variance(values[:, None], targets[:, None]) == pytest.approx(0.4)  # [N, 1] like the critic's
+    # constant targets: nothing to explain, NaN and no error
+    assert math.isnan(explained_variance(values, torch.ones(4)))
+    assert math.isnan(explained_variance(torch.ones(1), torch.ones(1)))
+
+
+def test_a3c_loss_logs_the_critics_explained_variance_and_metrics_carry_health_columns():
+    torch.manual_seed(0)
+    model = make_actor_critic({"compute_dtype": "float32"})
+    losses = make_a3c_losses(model, {"gamma": 0.99})
+    B, T = 3, 5
+    g = torch.Generator().manual_seed(1)
+    term = torch.zeros(B, T, 1, dtype=torch.bool)
+    term[:, -1] = True
+    batch = TensorDict(
+        {
+            "observation": torch.rand(B, T, 28, 8, 8, generator=g),
+            "action": torch.randint(0, 6, (B, T), generator=g),
+            "next": {
+                "observation": torch.rand(B, T, 28, 8, 8, generator=g),
+                "reward": torch.randn(B, T, 1, generator=g),
+                "done": term.clone(),
+                "terminated": term,
+                "truncated": torch.zeros_like(term),
+            },
+        },
+        batch_size=[B, T],
+    )
+    _, logs = a3c_loss(losses, batch, is_demo=False)
+    with torch.no_grad():
+        v = model.get_value_operator()(batch.copy())["state_value"]
+        r = batch["next", "reward"]
+        target = torch.zeros_like(r)
+        acc = torch.zeros(B, 1)
+        for t in reversed(range(T)):  # every window ends in a termination: plain discounted returns
+            acc = r[:, t] + 0.99 * acc
+            target[:, t] = acc
+    assert logs["explained_variance"] == pytest.approx(explained_variance(v, target), rel=1e-4, abs=1e-5)
+    for col in ("explained_variance", "collect_s", "loss_s", "push_s"):
+        assert f"loss/{col}" in COLUMNS and f"demo/loss_{col}" in COLUMNS
+    m = Metrics(10)
+    m.add_update(False, 15, {**logs, "collect_s": 0.2, "loss_s": 0.1, "push_s": 0.01}, np.zeros((0, 6)))
+    m.add_update(True, 15, {"collect_s": 1.0, "explained_variance": -0.5}, np.zeros((0, 6)))
+    row = m.row(30, 0, 2, 1.0, 30.0)
+    assert row["loss/explained_variance"] == logs["explained_variance"] and row["loss/collect_s"] == 0.2
+    assert row["demo/loss_collect_s"] == 1.0 and row["demo/loss_explained_variance"] == -0.5
+    assert math.isnan(row["demo/loss_push_s"])

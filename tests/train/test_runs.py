@@ -66,6 +66,12 @@ def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
     # terminal rewards in [-1, 1]: the discounted return is the final reward shrunk by gamma^(T-1)
     assert abs(m["train/discounted_return"][tr][-1]) <= 1.0
     assert all(np.isfinite(m[f"adam/{n}"][tr]).any() for n in ("conv1", "conv4", "dense", "policy", "value"))
+    for group in ("loss/", "demo/loss_"):  # worker phase times and the critic's explained variance, both groups
+        for phase in ("collect_s", "loss_s", "push_s"):
+            assert (m[f"{group}{phase}"][tr] > 0).any(), group + phase
+        ev = m[f"{group}explained_variance"][tr]
+        assert np.isfinite(ev).any() and (ev[np.isfinite(ev)] <= 1.0).all()
+    assert np.nanmax(m["demo/loss_collect_s"]) > np.nanmin(m["loss/collect_s"])  # the planner costs time
     ck = load_checkpoint(run / "last.pt")
     final = load_checkpoint(run / "final.pt")
     assert ck["counters"]["frames"] == final["counters"]["frames"] == int(m["frames"][-1])
@@ -177,6 +183,8 @@ def test_one_worker_with_the_torchrl_collector_runs_to_its_frame_budget(tmp_path
     assert res.frames >= 400 and res.updates == res.frames // 20
     m = read_metrics(tmp_path / "metrics.csv")
     assert m["train/frames"][-1] == res.frames and m["demo/frames"][-1] == 0
+    assert np.nanmax(m["loss/collect_s"]) > 0 and np.nanmax(m["loss/loss_s"]) > 0 and np.nanmax(m["loss/push_s"]) > 0
+    assert np.isfinite(m["loss/explained_variance"]).any() and np.isnan(m["demo/loss_collect_s"]).all()
 
 
 @pytest.mark.slow

@@ -45,6 +45,10 @@ DEMO_LOSSES += ("imitation_target_entropy", "replay_loss", "replay_agreement", "
 DEMO_LOSSES += ("planner_share", "rollouts_mean", "rollouts_p90", "opp_model_acc")  # mcts research options
 DEMO_LOSSES += ("demo_weight",)  # algo.demo_share
 DEMO_LOSSES += ("safety", "unsafe_mass")  # algo.safety_coeff
+#: per group: the critic's explained variance and the worker's seconds per update in each phase (worker.py)
+HEALTH = ("explained_variance", "collect_s", "loss_s", "push_s")
+TRAIN_LOSSES += HEALTH
+DEMO_LOSSES += HEALTH
 
 #: the columns an evaluation row carries besides ``eval/...`` (cumulative counters; the rest is empty)
 COUNTER_COLUMNS = (

@@ -9,7 +9,9 @@ The worker function :func:`run_worker` is module-level so that ``spawn`` can pic
    the ``[num_envs, t_max]`` window (plus, with ``algo.demo_replay``, a replay term on a minibatch of the shared
    demonstration buffer, which demonstrators fill with their windows' planner decisions); backward; clip; point
    the shared parameters' grads at the local grads; step the shared Adam; count frames and episodes; report to
-   the parent;
+   the parent, with the update's loss terms and its phase times (``collect_s``: weight copy, acting / search and
+   env steps; ``loss_s``: loss forward, backward and clipping, replay sampling included; ``push_s``: waiting for
+   ``algo.lock_updates``, the gradient push and the shared Adam step; wall seconds);
 3. stops when the parent raises the stop flag or the global frame budget is spent.
 
 Errors are reported to the parent as ``("error", rank, traceback)``; SIGINT is ignored (the parent handles
@@ -204,12 +206,14 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     update_lock = lock if lock is not None else contextlib.nullcontext()
     try:
         while not counters.stop.is_set():
+            t_start = time.perf_counter()
             sync_local(model, shared_model)
             if use_collector:
                 batch = next(batches).select(*keys, strict=False)
             else:
                 with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
                     batch, td = collect_window(env, behaviour, td, t_max, keys)
+            t_collected = time.perf_counter()
             replay_batch, replay_w = None, 0.0
             if replay is not None:
                 if spec.is_demo:
@@ -227,9 +231,12 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
             loss.backward()
             if max_norm:
                 logs["grad_norm"] = float(nn.utils.clip_grad_norm_(model.parameters(), float(max_norm)))
+            t_loss = time.perf_counter()
             with update_lock:
                 push_gradients(model, shared_model)
                 optimizer.step()
+            t_pushed = time.perf_counter()
+            logs.update(collect_s=t_collected - t_start, loss_s=t_loss - t_collected, push_s=t_pushed - t_loss)
             records = episodes.records(batch)
             frames = counters.add(batch.numel(), len(records), demo=spec.is_demo)
             logs["cpu_s"] = time.process_time()

@@ -1,6 +1,14 @@
 """Losses: torchrl's A2CLoss + TD1 n-step returns (A3C) and the planner-imitation term (PI-A3C)."""
 
-from .a3c import LOSS_DEFAULTS, A3CLosses, a3c_loss, loss_options, make_a3c_losses, next_state_values
+from .a3c import (
+    LOSS_DEFAULTS,
+    A3CLosses,
+    a3c_loss,
+    explained_variance,
+    loss_options,
+    make_a3c_losses,
+    next_state_values,
+)
 from .imitation import PlannerImitationLoss
 
 __all__ = [
@@ -8,6 +16,7 @@ __all__ = [
     "A3CLosses",
     "PlannerImitationLoss",
     "a3c_loss",
+    "explained_variance",
     "loss_options",
     "make_a3c_losses",
     "next_state_values",

@@ -135,6 +135,17 @@ def next_state_values(losses: A3CLosses, batch: TensorDictBase, values: torch.Te
     return next_values.detach()
 
 
+def explained_variance(values: torch.Tensor, targets: torch.Tensor) -> float:
+    """The critic's explained variance ``1 - Var(targets - values) / Var(targets)`` over all elements (population
+    variances): 1 = the values predict the targets exactly, 0 = no better than their mean, < 0 worse. NaN when
+    the targets do not vary (``Var(targets) == 0``, e.g. a one-step window), never a division error."""
+    targets, values = targets.detach().reshape(-1).double(), values.detach().reshape(-1).double()
+    var = targets.var(unbiased=False) if targets.numel() else torch.zeros((), dtype=torch.float64)
+    if not torch.isfinite(var) or var.item() <= 0.0:
+        return float("nan")
+    return float(1.0 - (targets - values).var(unbiased=False) / var)
+
+
 def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
     """The policy's mean probability of Bomb (action 5) on the window's states, from the trunk's ``hidden`` of
     the loss pass (no gradient; logged as ``demo/policy_bomb_prob``)."""
@@ -172,7 +183,9 @@ def a3c_loss(
     minibatch (``algo.demo_replay``: pairs from the shared demonstration buffer) adds ``replay_weight`` times the
     imitation loss on it. With ``algo.safety_coeff > 0`` every worker adds the safe-action distillation term
     (:func:`safety_loss`, on the batch's ``safe_mask``). Returns ``(loss, logs)`` where ``logs`` maps
-    ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy``, on demonstrators ``imitation``,
+    ``objective``, ``critic``, ``entropy_bonus`` (the weighted loss terms), ``entropy``, ``explained_variance`` (the
+    critic's, :func:`explained_variance` of the values against the value targets; left out when the targets do
+    not vary), on demonstrators ``imitation``,
     ``imitation_agreement`` (and ``imitation_target_entropy`` with a soft target), and with a replay minibatch
     ``replay_loss`` (the weighted term) and ``replay_agreement``, with the safety term ``safety`` (weighted) and
     ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions) to floats.
@@ -210,6 +223,9 @@ def a3c_loss(
             entropy_bonus=bonus.item(),
             entropy=entropy.item(),
         )
+        ev = explained_variance(values, targets.get("value_target"))
+        if ev == ev:  # not NaN: a window whose targets do not vary says nothing about the critic
+            logs["explained_variance"] = ev
     if is_demo:
         out = losses.imitation(batch)
         total = total + out["loss_imitation"]
