@@ -34,6 +34,7 @@ eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's conve
 eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws); the first gives the eval: line
 eval_action_filter: null  # the filter the evaluated policy acts with: null = the model's own (model.action_filter) | none | safe
 start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
+allow_oversubscribe: false  # start even when workers x ~0.5 GB each exceeds this machine's memory (else: refused at once)
 
 env:
   num_envs: 32            # games per worker (overrides conf/env's 16): 32 x t_max 10 = 320-frame updates, the

@@ -66,6 +66,7 @@ def test_resume_differences_ignore_budgets_only():
     b["total_frames"] = a["total_frames"] * 2
     b["time_limit_s"] = 60
     b.update(eval_games=8, eval_every_s=30, eval_seed=5, eval_modes=["sample"])  # reporting: may change too
+    b["allow_oversubscribe"] = True
     assert config_differences(a, b) == []
     b["algo"]["lr"] = 1e-3
     b["k"] = 0
@@ -136,3 +137,39 @@ def test_auto_resume_continues_an_unfinished_run_and_skips_a_spent_one(tmp_path)
     save_checkpoint(tmp_path / "last.pt", {**payload, "counters": {"frames": 10, "wall_s": 101.0}})
     c = dict(cfg)
     assert "budget is spent" in auto_resume(c, tmp_path) and c["resume"] is None
+
+
+def test_impossible_worker_counts_are_refused_unless_oversubscription_is_allowed():
+    from pomrl.a3c.config import WORKER_RSS_GB, check_worker_memory, total_memory_bytes
+
+    total = total_memory_bytes()
+    assert total is not None and total > 2**30  # /proc/meminfo (or sysconf) is readable here
+    cfg = compose_cfg("k=99")
+    assert cfg["workers"] == 100 and cfg["allow_oversubscribe"] is False
+    with pytest.raises(ValueError, match=r"^100 workers need ~50 GB resident \(~0.5 GB each\), more than") as e:
+        check_worker_memory(cfg, total_bytes=23 * 2**30)
+    assert "machine's 23.0 GB; set allow_oversubscribe=true to start anyway" in str(e.value)
+    check_worker_memory(compose_cfg("k=3"), total_bytes=23 * 2**30)  # 4 workers fit
+    check_worker_memory({**cfg, "allow_oversubscribe": True}, total_bytes=23 * 2**30)  # bypassed
+    # the validation refuses it on this machine too (when 100 workers do not fit) and only the check is bypassed
+    if 100 * WORKER_RSS_GB * 2**30 > total:
+        with pytest.raises(ValueError, match="100 workers need"):
+            validate_train_config(cfg)
+    validate_train_config({**cfg, "allow_oversubscribe": True})
+    with pytest.raises(ValueError, match="k must be <= workers"):
+        validate_train_config({**cfg, "workers": 50, "allow_oversubscribe": True})
+    with pytest.raises(ValueError, match="allow_oversubscribe must be true"):
+        validate_train_config({**cfg, "allow_oversubscribe": "yes"})
+
+
+def test_cli_refuses_impossible_worker_counts_before_anything_starts(tmp_path):
+    from pomrl.a3c.config import WORKER_RSS_GB, total_memory_bytes
+
+    workers = int(total_memory_bytes() / 2**30 / WORKER_RSS_GB) + 10  # 56 on a 23 GB machine
+    p = train_cli([f"k={workers - 1}"], tmp_path, timeout=120)
+    assert p.returncode == 2, p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith(f"pomrl.train: error: {workers} workers need ~")
+    assert lines[0].endswith("set allow_oversubscribe=true to start anyway")
+    assert list(tmp_path.iterdir()) == []  # no run dir, no file

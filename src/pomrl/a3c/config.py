@@ -26,6 +26,7 @@ RESUME_MUTABLE = {
     "eval_seed",
     "eval_modes",
     "eval_action_filter",
+    "allow_oversubscribe",
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
@@ -51,6 +52,59 @@ def _num(cfg: Mapping, key: str, lo: float, what: str, strict: bool = False) -> 
     return float(v)
 
 
+#: resident memory of one worker process in GB: VmRSS (/proc/<pid>/status) of running workers measured 0.52 GB
+#: (plain A3C, 32 games; 0.32 GB of it anonymous, Pss 0.35 GB) and 0.62 GB (a demonstrator with 4 games; 0.44 GB
+#: anonymous, Pss 0.47 GB); the rest is torch's shared libraries, counted in every process's RSS
+WORKER_RSS_GB = 0.5
+
+
+def total_memory_bytes() -> int | None:
+    """This machine's memory in bytes: ``MemTotal`` of /proc/meminfo (else ``os.sysconf``), capped by a cgroup v2
+    ``memory.max`` when one is set; None when none of these can be read."""
+    import os
+
+    total = None
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemTotal:"):
+                    total = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        total = None
+    if total is None:
+        try:
+            total = int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+        except (AttributeError, ValueError, OSError):
+            total = None
+    try:
+        with open("/sys/fs/cgroup/memory.max") as f:
+            limit = f.read().strip()
+        if limit.isdigit():
+            total = min(total, int(limit)) if total else int(limit)
+    except OSError:
+        pass
+    return total
+
+
+def check_worker_memory(cfg: Mapping[str, Any], total_bytes: int | None = None) -> None:
+    """Refuse a worker count whose estimated resident memory (``workers * WORKER_RSS_GB``) exceeds this machine's
+    memory (:func:`total_memory_bytes`, or ``total_bytes``), unless ``allow_oversubscribe`` is true; ValueError
+    with one line naming the estimate. Unknown memory: no check."""
+    if cfg.get("allow_oversubscribe", False) is True:
+        return
+    total = total_memory_bytes() if total_bytes is None else total_bytes
+    if not total:
+        return
+    workers = int(cfg["workers"])
+    need_gb, total_gb = workers * WORKER_RSS_GB, total / 2**30
+    if need_gb > total_gb:
+        raise ValueError(
+            f"{workers} workers need ~{need_gb:.0f} GB resident (~{WORKER_RSS_GB:g} GB each), more than this "
+            f"machine's {total_gb:.1f} GB; set allow_oversubscribe=true to start anyway"
+        )
+
+
 def validate_train_config(cfg: Mapping[str, Any]) -> None:
     """Check a resolved train config (a plain mapping); ValueError with one line naming the problem."""
     from ..agents import OPPONENTS
@@ -63,6 +117,9 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     k = _int(cfg, "k", 0, "")
     if k > workers:
         raise ValueError(f"k={k} demonstrators but only workers={workers}: k must be <= workers")
+    if cfg.get("allow_oversubscribe", False) not in (True, False):
+        raise ValueError(f"allow_oversubscribe must be true | false, got {cfg.get('allow_oversubscribe')!r}")
+    check_worker_memory(cfg)
     _int(cfg, "rollouts", 1, "")
     _int(cfg, "seed", 0, "")
     frames = _int(cfg, "total_frames", 0, "")
