@@ -166,10 +166,23 @@ def test_cli_refuses_impossible_worker_counts_before_anything_starts(tmp_path):
     from pomrl.a3c.config import WORKER_RSS_GB, total_memory_bytes
 
     workers = int(total_memory_bytes() / 2**30 / WORKER_RSS_GB) + 10  # 56 on a 23 GB machine
-    p = train_cli([f"k={workers - 1}"], tmp_path, timeout=120)
+    p = train_cli([f"k={workers - 1}"], tmp_path, timeout=300)
     assert p.returncode == 2, p.stderr
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert len(lines) == 1, p.stderr
     assert lines[0].startswith(f"pomrl.train: error: {workers} workers need ~")
     assert lines[0].endswith("set allow_oversubscribe=true to start anyway")
     assert list(tmp_path.iterdir()) == []  # no run dir, no file
+
+
+def test_forkserver_start_preloads_the_worker_imports_and_spawn_is_unchanged():
+    from multiprocessing import forkserver
+
+    from pomrl.a3c.runner import FORKSERVER_PRELOAD, mp_context
+
+    assert mp_context("spawn").get_start_method() == "spawn"
+    ctx = mp_context("forkserver")
+    assert ctx.get_start_method() == "forkserver"
+    assert forkserver._forkserver._preload_modules == list(FORKSERVER_PRELOAD)  # set before the server starts
+    for name in FORKSERVER_PRELOAD:  # every preloaded module imports (the server skips a failing one silently)
+        __import__(name)

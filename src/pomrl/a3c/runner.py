@@ -67,6 +67,26 @@ class RunResult:
     eval_lines: list[str] | None = None  # its report lines, the greedy ``eval: ...`` contract line last
 
 
+#: what a worker imports before its first update (torch, tensordict, torchrl, numba, the env, the planner): with
+#: ``start_method: forkserver`` the fork server imports them once and every worker is forked from it, so a
+#: worker skips the ~6 CPU-seconds of imports that each spawned worker pays (docs/training.md, start-up)
+FORKSERVER_PRELOAD = ("pomrl.a3c.worker", "pomrl.a3c.factories", "pomrl.envs", "pomrl.mcts")
+
+
+def forkserver_preload() -> list[str]:
+    """The modules the fork server imports before it forks the workers (:data:`FORKSERVER_PRELOAD`)."""
+    return list(FORKSERVER_PRELOAD)
+
+
+def mp_context(method: str):
+    """The multiprocessing context of ``start_method``; ``forkserver`` preloads :func:`forkserver_preload` (a
+    no-op when this process's fork server is already running)."""
+    ctx = mp.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(forkserver_preload())
+    return ctx
+
+
 def worker_seeds(seed: int, segment: int, workers: int) -> list[int]:
     """Per-worker seeds derived from the run seed (``SeedSequence(seed, spawn_key=(segment,)).spawn``); segment
     ``n`` is the n-th resume of the run."""
@@ -166,7 +186,7 @@ def run_training(
         if "rng" in resume_ckpt and "torch" in resume_ckpt["rng"]:
             torch.set_rng_state(resume_ckpt["rng"]["torch"])
 
-    ctx = mp.get_context(cfg.get("start_method", "spawn"))
+    ctx = mp_context(cfg.get("start_method", "spawn"))
     counters = make_counters(
         ctx, int(start["frames"]), int(start["episodes"]), int(start["updates"]), int(start.get("demo_updates", 0))
     )
