@@ -48,6 +48,10 @@ DEMO_LOSSES += ("planner_share", "rollouts_mean", "rollouts_p90", "opp_model_acc
 DEMO_LOSSES += ("demo_weight",)  # algo.demo_share
 DEMO_LOSSES += ("safety", "unsafe_mass")  # algo.safety_coeff
 DEMO_LOSSES += ("safety_net_bce", "safety_net_miss", "safety_net_block")  # algo.safety_net_coeff
+#: per group: the critic's explained variance and the worker's seconds per update in each phase (worker.py)
+HEALTH = ("explained_variance", "collect_s", "loss_s", "push_s")
+TRAIN_LOSSES += HEALTH
+DEMO_LOSSES += HEALTH
 
 #: the columns an evaluation row carries besides ``eval/...`` (cumulative counters; the rest is empty)
 COUNTER_COLUMNS = (
