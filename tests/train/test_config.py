@@ -66,6 +66,7 @@ def test_resume_differences_ignore_budgets_only():
     b["total_frames"] = a["total_frames"] * 2
     b["time_limit_s"] = 60
     b.update(eval_games=8, eval_every_s=30, eval_seed=5, eval_modes=["sample"])  # reporting: may change too
+    b["allow_oversubscribe"] = True
     assert config_differences(a, b) == []
     b["algo"]["lr"] = 1e-3
     b["k"] = 0
@@ -136,3 +137,81 @@ def test_auto_resume_continues_an_unfinished_run_and_skips_a_spent_one(tmp_path)
     save_checkpoint(tmp_path / "last.pt", {**payload, "counters": {"frames": 10, "wall_s": 101.0}})
     c = dict(cfg)
     assert "budget is spent" in auto_resume(c, tmp_path) and c["resume"] is None
+
+
+def test_renamed_keys_and_a_users_config_dir(tmp_path):
+    from pomrl.config import ConfigError
+    from pomrl.config import check_group_choices as check
+
+    with pytest.raises(ConfigError, match=r"^algo.rollout= is now algo.collect="):
+        check(["algo.rollout=collector"], "config")
+    with pytest.raises(ConfigError, match=r"^opponent_model= is now demo.opponent_model="):
+        check(["+opponent_model=static"], "evaluate")
+    with pytest.raises(ValueError, match="algo.rollout is now algo.collect"):
+        cfg = compose_cfg()
+        cfg["algo"]["rollout"] = "loop"
+        validate_train_config(cfg)
+    (tmp_path / "opp").mkdir()
+    (tmp_path / "opp" / "statue.yaml").write_text("name: static\n")
+    with pytest.raises(ConfigError, match="unknown opponent 'statue'"):
+        check(["opp=statue"], "evaluate")
+    check(["--config-dir", str(tmp_path), "opp=statue"], "evaluate")
+    check([f"--config-dir={tmp_path}", "opp=static,statue"], "config")
+
+
+def test_a_run_saved_with_algo_rollout_resumes_as_algo_collect():
+    from pomrl.a3c.config import upgrade_saved_config
+
+    cfg = compose_cfg()
+    old = copy.deepcopy(cfg)
+    old["algo"]["rollout"] = old["algo"].pop("collect")
+    assert config_differences(upgrade_saved_config(old), cfg) == []
+
+
+def test_impossible_worker_counts_are_refused_unless_oversubscription_is_allowed():
+    from pomrl.a3c.config import WORKER_RSS_GB, check_worker_memory, total_memory_bytes
+
+    total = total_memory_bytes()
+    assert total is not None and total > 2**30  # /proc/meminfo (or sysconf) is readable here
+    cfg = compose_cfg("k=99")
+    assert cfg["workers"] == 100 and cfg["allow_oversubscribe"] is False
+    with pytest.raises(ValueError, match=r"^100 workers need ~50 GB resident \(~0.5 GB each\), more than") as e:
+        check_worker_memory(cfg, total_bytes=23 * 2**30)
+    assert "machine's 23.0 GB; set allow_oversubscribe=true to start anyway" in str(e.value)
+    check_worker_memory(compose_cfg("k=3"), total_bytes=23 * 2**30)  # 4 workers fit
+    check_worker_memory({**cfg, "allow_oversubscribe": True}, total_bytes=23 * 2**30)  # bypassed
+    # the validation refuses it on this machine too (when 100 workers do not fit) and only the check is bypassed
+    if 100 * WORKER_RSS_GB * 2**30 > total:
+        with pytest.raises(ValueError, match="100 workers need"):
+            validate_train_config(cfg)
+    validate_train_config({**cfg, "allow_oversubscribe": True})
+    with pytest.raises(ValueError, match="k must be <= workers"):
+        validate_train_config({**cfg, "workers": 50, "allow_oversubscribe": True})
+    with pytest.raises(ValueError, match="allow_oversubscribe must be true"):
+        validate_train_config({**cfg, "allow_oversubscribe": "yes"})
+
+
+def test_cli_refuses_impossible_worker_counts_before_anything_starts(tmp_path):
+    from pomrl.a3c.config import WORKER_RSS_GB, total_memory_bytes
+
+    workers = int(total_memory_bytes() / 2**30 / WORKER_RSS_GB) + 10  # 56 on a 23 GB machine
+    p = train_cli([f"k={workers - 1}"], tmp_path, timeout=300)
+    assert p.returncode == 2, p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith(f"pomrl.train: error: {workers} workers need ~")
+    assert lines[0].endswith("set allow_oversubscribe=true to start anyway")
+    assert list(tmp_path.iterdir()) == []  # no run dir, no file
+
+
+def test_forkserver_start_preloads_the_worker_imports_and_spawn_is_unchanged():
+    from multiprocessing import forkserver
+
+    from pomrl.a3c.runner import FORKSERVER_PRELOAD, mp_context
+
+    assert mp_context("spawn").get_start_method() == "spawn"
+    ctx = mp_context("forkserver")
+    assert ctx.get_start_method() == "forkserver"
+    assert forkserver._forkserver._preload_modules == list(FORKSERVER_PRELOAD)  # set before the server starts
+    for name in FORKSERVER_PRELOAD:  # every preloaded module imports (the server skips a failing one silently)
+        __import__(name)
