@@ -116,15 +116,15 @@ def test_the_installed_package_runs_from_anywhere(venv):
     # a tiny training run: the run directory of the contract
     run_dir = tmp / "run"
     p = run(
-        "-m", "pomrl.train", "total_frames=2000", "time_limit_s=300", "workers=1", "k=0", "env.num_envs=4",
-        "eval_games=2", "progress=false", f"hydra.run.dir={run_dir}",
+        "-m", "pomrl.train", "total_frames=20000", "time_limit_s=300", "workers=1", "k=0", "env.num_envs=4",
+        "log_every_s=1", "eval_games=2", "progress=false", f"hydra.run.dir={run_dir}",
     )  # fmt: skip
     for name in ("config.yaml", "metrics.csv", "train.log", "last.pt", "eval.json"):
         assert (run_dir / name).is_file(), (name, sorted(os.listdir(run_dir)))
     assert _last_line(p.stderr).startswith("eval"), p.stderr[-2000:]
 
     # plot the run
-    run("-m", "pomrl.plot", f"run={run_dir}", f"out={tmp / 'plot'}")
+    run("-m", "pomrl.plot", f"run={run_dir}", "metric=loss/critic", f"out={tmp / 'plot'}")  # logged every row
     assert (tmp / "plot" / "curves.png").is_file()
 
     # play: a short game without the terminal view, saved as a replay; the console script too
