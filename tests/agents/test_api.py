@@ -8,7 +8,6 @@ from numba import njit
 
 from pomrl.agents import MEMORY_SIZE, OPPONENTS, act, opponent_id, reset_memory
 from pomrl.agents.memory import MEM_PERSISTENT
-from pomrl.agents.policy import RANDOM, STATIC
 from pomrl.sim import make_rng, new_state, reset
 from pomrl.sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS
 from pomrl.sim.rng import randint
@@ -40,7 +39,7 @@ def test_static_always_stops():
     mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
     rng = make_rng(0)
     before = rng.copy()
-    assert all(act(STATIC, s, seat, mem, rng) == 0 for seat in (0, 1) for _ in range(20))
+    assert all(act(0, s, seat, mem, rng) == 0 for seat in (0, 1) for _ in range(20))
     assert rng[0] == before[0]  # draws nothing
 
 
@@ -48,7 +47,7 @@ def test_random_is_randint_6_of_the_stream():
     s = _fresh_game(2)
     mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
     r1, r2 = make_rng(5), make_rng(5)
-    got = [act(RANDOM, s, 0, mem, r1) for _ in range(3000)]
+    got = [act(1, s, 0, mem, r1) for _ in range(3000)]
     want = [randint(r2, 6) for _ in range(3000)]
     assert got == want
     counts = np.bincount(got, minlength=6)
