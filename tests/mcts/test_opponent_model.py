@@ -129,8 +129,8 @@ def test_the_search_runs_with_it():
     search = UCTSearch(50, seed=2, opponent="learned", opponent_weights=learner.weights)
     learner.weights[-1] = 30.0  # b2[Bomb]
     c = search.search(states, seats)
-    assert not np.array_equal(c.values, b.values)
-    assert np.all(c.visits.sum(1) == 50)
+    assert not np.array_equal(c[2], b[2])
+    assert np.all(c[1].sum(1) == 50)
     with pytest.raises(ValueError, match="opponent_weights"):
         UCTSearch(10, opponent="learned")
     with pytest.raises(ValueError, match="opponent_weights"):

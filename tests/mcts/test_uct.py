@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pomrl.mcts import SearchResult, UCTSearch, uct_search
+from pomrl.mcts import UCTSearch, uct_search
 from pomrl.sim.constants import BOMB_ACTION, DOWN, LEFT, OFF_STEP, RIGHT, STOP, UP
 from pomrl.sim.core import is_done, new_state, step
 from pomrl.sim.generate import reset
@@ -159,7 +159,7 @@ def test_does_not_walk_into_flames(budget):
 
 
 def _success_counts(state, good, seeds=range(20)):
-    return [sum(uct_search(state, 0, rollouts=b, seed=k).action in good for k in seeds) for b in BUDGETS]
+    return [sum(uct_search(state, 0, rollouts=b, seed=k)[0] in good for k in seeds) for b in BUDGETS]
 
 
 def test_bombs_the_trapped_enemy():
@@ -196,7 +196,7 @@ def test_searches_for_seat_one():
         ammo=(0, 1),
     )
     for seed in SEEDS:
-        assert uct_search(swapped, 1, rollouts=150, seed=seed).action == UP
+        assert uct_search(swapped, 1, rollouts=150, seed=seed)[0] == UP
 
 
 def test_the_opponent_model_matters():
@@ -211,7 +211,7 @@ def test_the_opponent_model_matters():
     for model in ("simple", "safe_random"):
         a, visits, values = uct_search(NEXT_TO, 0, rollouts=150, seed=0, opponent=model)
         assert visits.sum() == 150 and np.all(np.abs(values) <= 1)
-        assert uct_search(ESCAPE, 0, rollouts=150, seed=0, opponent=model).action == UP
+        assert uct_search(ESCAPE, 0, rollouts=150, seed=0, opponent=model)[0] == UP
     # a static opponent in the tree but random in the rollouts: the bomb is worth less (the rollout opponent
     # may walk out of the blast once the tree ends)
     mixed = [uct_search(NEXT_TO, 0, rollouts=150, seed=k, opponent="static", rollout_opponent="random") for k in SEEDS]
@@ -269,25 +269,14 @@ def test_reproducible_for_a_seed_and_different_across_seeds():
     r1 = uct_search(s, 1, rollouts=150, seed=11)
     r2 = uct_search(s, 1, rollouts=150, seed=11)
     r3 = uct_search(s, 1, rollouts=150, seed=12)
-    assert r1.action == r2.action and np.array_equal(r1.visits, r2.visits) and np.array_equal(r1.values, r2.values)
-    assert not np.array_equal(r1.visits, r3.visits)
+    assert r1[0] == r2[0] and np.array_equal(r1[1], r2[1]) and np.array_equal(r1[2], r2[2])
+    assert not np.array_equal(r1[1], r3[1])
     # a searcher's streams advance: two calls on one searcher differ, a rebuilt searcher repeats them
     u = UCTSearch(150, seed=11)
-    first, second = u.search(s, 1).visits, u.search(s, 1).visits
-    assert np.array_equal(first[0], r1.visits) and not np.array_equal(first, second)
+    first, second = u.search(s, 1)[1], u.search(s, 1)[1]
+    assert np.array_equal(first[0], r1[1]) and not np.array_equal(first, second)
     v = UCTSearch(150, seed=11)
-    assert np.array_equal(v.search(s, 1).visits, first) and np.array_equal(v.search(s, 1).visits, second)
-
-
-def test_search_returns_a_named_result():
-    res = UCTSearch(20, seed=1).search(np.stack([ESCAPE, TRAP]), [0, 0])
-    assert isinstance(res, SearchResult) and res._fields == ("action", "visits", "values")
-    assert res.action.shape == (2,) and res.visits.shape == res.values.shape == (2, 6)
-    a, visits, values = res  # unpacks like the tuple it used to be
-    assert a is res.action and visits is res.visits and values is res.values
-    one = uct_search(ESCAPE, 0, rollouts=20, seed=1)
-    assert isinstance(one, SearchResult) and isinstance(one.action, int) and one.visits.shape == (6,)
-    assert one.action == res.action[0] and np.array_equal(one.visits, res.visits[0])
+    assert np.array_equal(v.search(s, 1)[1], first) and np.array_equal(v.search(s, 1)[1], second)
 
 
 def test_batch_search_equals_per_slot_search():
@@ -332,7 +321,7 @@ def test_rollout_policy_biases_the_searchers_rollout_actions():
     assert values[RIGHT] == -1.0
     # a uniform policy still finds the escape, and the policy's output is validated
     uniform = lambda st, se: np.full((st.shape[0], 6), 1 / 6)  # noqa: E731
-    assert uct_search(ESCAPE, 0, rollouts=75, seed=0, rollout_policy=uniform).action == UP
+    assert uct_search(ESCAPE, 0, rollouts=75, seed=0, rollout_policy=uniform)[0] == UP
     with pytest.raises(ValueError, match="rollout_policy"):
         uct_search(ON_BOMB, 0, rollouts=6, rollout_policy=lambda st, se: np.ones((st.shape[0], 5)))
 

@@ -132,8 +132,7 @@ class UCTDemonstrator(TensorDictModuleBase):
             budgets = self.controller.budgets(danger[planner])
         rollouts = np.zeros(n, dtype=np.int64)
         if planner.all():
-            res = self.search.search(states, seats, budgets=budgets)
-            actions, visits, values = res.action, res.visits, res.values
+            actions, visits, values = self.search.search(states, seats, budgets=budgets)
             rollouts[:] = self.search.rollouts if budgets is None else budgets
         else:
             actions = np.zeros(n, dtype=np.int64)
@@ -143,9 +142,9 @@ class UCTDemonstrator(TensorDictModuleBase):
             if idx.size:  # game b keeps drawing from stream b
                 streams = self.search.streams(n)
                 sub = streams[idx]
-                res = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
+                a, v, q = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
                 streams[idx] = sub
-                actions[idx], visits[idx], values[idx] = res.action, res.visits, res.values
+                actions[idx], visits[idx], values[idx] = a, v, q
                 rollouts[idx] = self.search.rollouts if budgets is None else budgets
         shape = state.shape[:-1] if not unbatched else ()
         device = state.device

@@ -38,11 +38,6 @@ Memory is preallocated in a :class:`SearchWorkspace` (node arrays sized ``budget
 adds at most one node; working states; simulator workspaces); nothing is allocated per iteration. The same
 workspace serves a batch of ``B`` searches (one per game), each with its own random stream.
 
-The compiled kernels take their arrays in named bundles, the way mctx bundles its ``Tree``: a :class:`Tree` (node
-arrays), a :class:`Scratch` (per-game working memory), a :class:`SearchInput` (roots, seats, budgets, root filter,
-streams, the learned model's weights) and a :class:`SearchConfig` (the scalars: depth, C, tie mode, the opponent
-models' kinds), so that no call site lists twenty arrays by position; a search returns a :class:`SearchResult`.
-
 Network-biased rollouts (the paper's PI-A3C-NN): see :func:`descend_batch` / :func:`finish_batch` and
 ``docs/mcts.md``. The search is split at the expanded leaf: a compiled pass walks every game of the batch to
 its leaf, Python evaluates the caller's ``rollout_policy(states, seats) -> probs [n, 6]`` once on all leaf states
@@ -58,7 +53,6 @@ weights the search reads).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -84,81 +78,17 @@ OPPONENT_MODELS = {**OPPONENTS, "learned": LEARNED}
 ACTION_FILTERS = ("none", "safe")
 
 
-class SearchConfig(NamedTuple):
-    """The scalars of a search, the same for every game of the batch."""
-
-    depth: int  #: no simulation goes deeper than ``depth`` steps below the root
-    c: float  #: the UCB1 exploration constant
-    tie_mode: int  #: the reward of a tie, an id of :data:`pomrl.sim.constants.TIE_MODES`
-    opp_kind: int  #: the opponent model in the tree: an agent kind of :mod:`pomrl.agents.policy` or LEARNED
-    roll_kind: int  #: the opponent model in the rollouts (same codes)
-
-
-class SearchInput(NamedTuple):
-    """What the caller gives a search of ``B`` games (leading axis = game; the workspace's arrays may be longer)."""
-
-    roots: np.ndarray  #: int16 [B, S], the root states
-    seats: np.ndarray  #: int64 [B], the searching player of each game
-    budgets: np.ndarray  #: int64 [>= B], the iterations of each game's search
-    allowed: np.ndarray  #: bool [>= B, 6], the root actions each search may take
-    rngs: np.ndarray  #: uint64 [B, 1], the per-game streams (advanced in place)
-    opp_net: np.ndarray  #: float32, the learned opponent model's flat weights (any float32 array when unused)
-
-
-class Tree(NamedTuple):
-    """The search trees of a batch (leading axis = game; node 0 is the root; a node has at most 6 children).
-
-    The arrays are sized ``budget + 1`` nodes, since an iteration adds at most one node."""
-
-    children: np.ndarray  #: int32 [B, budget+1, 6], the child of each action (-1: not expanded)
-    n_children: np.ndarray  #: int8 [B, budget+1], expanded children
-    visits: np.ndarray  #: int32 [B, budget+1]
-    value_sum: np.ndarray  #: float64 [B, budget+1], backed-up values, from the searcher's view
-    n_nodes: np.ndarray  #: int32 [B], nodes in use
-
-
-class Scratch(NamedTuple):
-    """Per-game working memory of a search (leading axis = game)."""
-
-    states: np.ndarray  #: int16 [B, S], the simulated state (after a descent: the leaf state)
-    sim_ws: np.ndarray  #: int32 [B, W], simulator scratch
-    path: np.ndarray  #: int32 [B, depth+1], the node indices of the current iteration
-    path_len: np.ndarray  #: int32 [B]
-    status: np.ndarray  #: int8 [B], the last descent's LEAF / TERMINAL / DEPTH_LIMIT / SKIPPED
-    leaf_value: np.ndarray  #: float64 [B], the last descent's value (terminal reward or 0)
-    leaf_depth: np.ndarray  #: int32 [B], the last descent's depth below the root
-    opp_mem: np.ndarray  #: int16 [B, M], the opponent agent's memory
-    opp_idx: np.ndarray  #: int64 [B, A], the learned opponent model's feature scratch
-    opp_val: np.ndarray  #: float32 [B, A], idem
-
-
-class SearchResult(NamedTuple):
-    """The result of a search (like mctx's ``PolicyOutput``); unpacks as ``action, visits, values``.
-
-    For a batch (:meth:`UCTSearch.search`): ``action`` int64 [B], ``visits`` float32 [B, 6], ``values`` float32
-    [B, 6]; for one state (:func:`uct_search`): an int and two [6] rows."""
-
-    action: np.ndarray  #: the move: the robust child (most visits; ties to the higher mean value, then lower index)
-    visits: np.ndarray  #: the root visit count of each action (they sum to the game's budget)
-    values: np.ndarray  #: the mean backed-up value of each root action (0 for an action never tried)
-
-
-class _Opponent(NamedTuple):
-    """The opponent model of one game, built inside the compiled code (views of one game's arrays)."""
-
-    kind: int
-    mem: np.ndarray
-    idx: np.ndarray
-    val: np.ndarray
-    net: np.ndarray
-
-
 class SearchWorkspace:
     """Preallocated memory for ``batch`` simultaneous searches of up to ``budget`` iterations each.
 
-    ``tree`` (a :class:`Tree`) and ``scratch`` (a :class:`Scratch`), plus ``allowed [B, 6]`` (the root actions the
-    search may take; all true unless the safe filter is on) and ``budgets [B]`` (the iterations of each game's
-    search; ``budget`` is their maximum), which a call fills and passes in its :class:`SearchInput`.
+    Arrays (leading axis = game of the batch): ``children [B, budget+1, 6]`` (child node index or -1),
+    ``n_children [B, budget+1]``, ``visits [B, budget+1]``, ``value_sum [B, budget+1]``, ``n_nodes [B]``,
+    ``path [B, depth+1]`` (node indices of the current iteration), ``path_len [B]``, ``status [B]`` and
+    ``leaf_value [B]`` (the result of the last descent), ``leaf_depth [B]``, ``states [B, S]`` (working
+    states), ``sim_ws [B, W]`` (simulator scratch), ``opp_mem [B, M]`` (the opponent model's agent memory),
+    ``opp_idx [B, A]`` / ``opp_val [B, A]`` (the learned opponent model's feature scratch), ``allowed
+    [B, 6]`` (the root actions the search may take; all true unless the safe filter is on), ``budgets [B]`` (the
+    iterations of each game's search; ``budget`` is their maximum).
     """
 
     def __init__(self, batch: int, budget: int, depth: int):
@@ -166,25 +96,21 @@ class SearchWorkspace:
             raise ValueError(f"workspace: batch, budget and depth must be >= 1, got {batch}, {budget}, {depth}")
         self.batch, self.budget, self.depth = int(batch), int(budget), int(depth)
         cap = self.budget + 1
-        self.tree = Tree(
-            children=np.full((batch, cap, NUM_ACTIONS), -1, dtype=np.int32),
-            n_children=np.zeros((batch, cap), dtype=np.int8),
-            visits=np.zeros((batch, cap), dtype=np.int32),
-            value_sum=np.zeros((batch, cap), dtype=np.float64),
-            n_nodes=np.zeros(batch, dtype=np.int32),
-        )
-        self.scratch = Scratch(
-            states=np.zeros((batch, STATE_SIZE), dtype=np.int16),
-            sim_ws=np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32),
-            path=np.zeros((batch, self.depth + 1), dtype=np.int32),
-            path_len=np.zeros(batch, dtype=np.int32),
-            status=np.zeros(batch, dtype=np.int8),
-            leaf_value=np.zeros(batch, dtype=np.float64),
-            leaf_depth=np.zeros(batch, dtype=np.int32),
-            opp_mem=np.zeros((batch, MEMORY_SIZE), dtype=np.int16),
-            opp_idx=np.zeros((batch, MAX_ACTIVE), dtype=np.int64),
-            opp_val=np.zeros((batch, MAX_ACTIVE), dtype=np.float32),
-        )
+        self.children = np.full((batch, cap, NUM_ACTIONS), -1, dtype=np.int32)
+        self.n_children = np.zeros((batch, cap), dtype=np.int8)
+        self.visits = np.zeros((batch, cap), dtype=np.int32)
+        self.value_sum = np.zeros((batch, cap), dtype=np.float64)
+        self.n_nodes = np.zeros(batch, dtype=np.int32)
+        self.path = np.zeros((batch, self.depth + 1), dtype=np.int32)
+        self.path_len = np.zeros(batch, dtype=np.int32)
+        self.status = np.zeros(batch, dtype=np.int8)
+        self.leaf_value = np.zeros(batch, dtype=np.float64)
+        self.leaf_depth = np.zeros(batch, dtype=np.int32)
+        self.states = np.zeros((batch, STATE_SIZE), dtype=np.int16)
+        self.sim_ws = np.zeros((batch, WORKSPACE_SIZE), dtype=np.int32)
+        self.opp_mem = np.zeros((batch, MEMORY_SIZE), dtype=np.int16)
+        self.opp_idx = np.zeros((batch, MAX_ACTIVE), dtype=np.int64)
+        self.opp_val = np.zeros((batch, MAX_ACTIVE), dtype=np.float32)
         self.allowed = np.ones((batch, NUM_ACTIONS), dtype=np.bool_)
         self.budgets = np.zeros(batch, dtype=np.int64)
 
@@ -194,31 +120,20 @@ class SearchWorkspace:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# compiled core
-#
-# The entry points (search_batch, reset_batch_trees, descend_batch, finish_batch, root_stats_batch) take the
-# bundles above and rebuild them in their first lines: the Python side passes them as plain tuples, ``tuple(b)``,
-# because numba types a plain tuple of arrays through its fast C path and a NamedTuple through a slow Python path
-# (tens of microseconds a call, which the split search pays twice per iteration); a NamedTuple is accepted too. The
-# per-game helpers take the bundles and the game index ``b``.
+# compiled core (one game; the batch drivers loop over games)
 
 
 @njit(cache=True, inline="always")
-def _opp_action(opp, st, seat, rng):
+def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val):
     """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), a draw from the
-    learned model (weights ``opp.net``, scratch ``opp.idx`` / ``opp.val``) for LEARNED, else the agent's."""
-    if opp.kind == RANDOM:
+    learned model (weights ``opp_net``, scratch ``opp_idx`` / ``opp_val``) for LEARNED, else the agent's."""
+    if opp_kind == RANDOM:
         return randint(rng, NUM_ACTIONS)
     if st[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] == 0:
         return 0
-    if opp.kind == LEARNED:
-        return learned_act(st, 1 - seat, opp.net, opp.idx, opp.val, rng)
-    return agent_act(opp.kind, st, 1 - seat, opp.mem, rng)
-
-
-@njit(cache=True, inline="always")
-def _game_opponent(kind, inp, scr, b):
-    return _Opponent(kind, scr.opp_mem[b], scr.opp_idx[b], scr.opp_val[b], inp.opp_net)
+    if opp_kind == LEARNED:
+        return learned_act(st, 1 - seat, opp_net, opp_idx, opp_val, rng)
+    return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
 @njit(cache=True, inline="always")
@@ -230,55 +145,54 @@ def _step_pair(st, seat, a_me, a_op, sim_ws):
 
 
 @njit(cache=True)
-def _reset_tree(tree, b):
+def _reset_tree(children, n_children, visits, value_sum):
     for a in range(NUM_ACTIONS):
-        tree.children[b, 0, a] = -1
-    tree.n_children[b, 0] = 0
-    tree.visits[b, 0] = 0
-    tree.value_sum[b, 0] = 0.0
-    tree.n_nodes[b] = 1
-
-
-@njit(cache=True, inline="always")
-def _end_descent(scr, b, plen, status, value, d):
-    scr.path_len[b] = plen
-    scr.status[b] = status
-    scr.leaf_value[b] = value
-    scr.leaf_depth[b] = d
+        children[0, a] = -1
+    n_children[0] = 0
+    visits[0] = 0
+    value_sum[0] = 0.0
 
 
 @njit(cache=True)
-def _descend(cfg, inp, tree, scr, b, n_allowed):
-    """Selection + expansion of one iteration of game ``b``; writes the path, its length, the status, value and
-    depth reached into ``scr`` and counts an added node in ``tree.n_nodes``.
+def _descend(
+    root,
+    seat,
+    depth,
+    c,
+    tie_mode,
+    rng,
+    st,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    n_nodes,
+    path,
+    opp_kind,
+    opp_mem,
+    opp_net,
+    opp_idx,
+    opp_val,
+    allowed,
+    n_allowed,
+):
+    """Selection + expansion of one iteration. Returns (new n_nodes, path length, status, value, leaf depth).
 
-    On return ``scr.states[b]`` holds the state reached; the status is LEAF (rollout needed), TERMINAL (the value
-    is the terminal reward) or DEPTH_LIMIT (value 0). At the root only the ``n_allowed`` actions with
-    ``inp.allowed[b, a]`` are expanded and selected (all 6 unless the safe filter is on); below the root all 6.
+    On return ``st`` holds the state reached; ``status`` is LEAF (rollout needed), TERMINAL (``value`` is the
+    terminal reward) or DEPTH_LIMIT (value 0). At the root only the ``n_allowed`` actions with ``allowed[a]``
+    are expanded and selected (all 6 unless the safe filter is on); below the root all 6.
     """
-    st = scr.states[b]
-    sim_ws = scr.sim_ws[b]
-    path = scr.path[b]
-    rng = inp.rngs[b]
-    seat = inp.seats[b]
-    allowed = inp.allowed[b]
-    children = tree.children[b]
-    n_children = tree.n_children[b]
-    visits = tree.visits[b]
-    value_sum = tree.value_sum[b]
-    opp = _game_opponent(cfg.opp_kind, inp, scr, b)
-    depth, c, tie_mode = cfg.depth, cfg.c, cfg.tie_mode
-    copy_state(st, inp.roots[b])
+    copy_state(st, root)
     for i in range(MEM_PERSISTENT):  # a stateful opponent model starts each simulation with a blank memory
-        opp.mem[i] = 0
+        opp_mem[i] = 0
     node = 0
     path[0] = 0
     plen = 1
     d = 0
     while True:
         if d >= depth:
-            _end_descent(scr, b, plen, DEPTH_LIMIT, 0.0, d)
-            return
+            return n_nodes, plen, DEPTH_LIMIT, 0.0, d
         nc = n_children[node]
         lim = n_allowed if node == 0 else NUM_ACTIONS
         if nc < lim:
@@ -291,8 +205,8 @@ def _descend(cfg, inp, tree, scr, b, n_allowed):
                         a = x
                         break
                     k -= 1
-            new = tree.n_nodes[b]
-            tree.n_nodes[b] = new + 1
+            new = n_nodes
+            n_nodes += 1
             for y in range(NUM_ACTIONS):
                 children[new, y] = -1
             n_children[new] = 0
@@ -300,15 +214,13 @@ def _descend(cfg, inp, tree, scr, b, n_allowed):
             value_sum[new] = 0.0
             children[node, a] = new
             n_children[node] = nc + 1
-            _step_pair(st, seat, a, _opp_action(opp, st, seat, rng), sim_ws)
+            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
             path[plen] = new
             plen += 1
             d += 1
             if is_done(st):
-                _end_descent(scr, b, plen, TERMINAL, float(reward(st, seat, tie_mode)), d)
-            else:
-                _end_descent(scr, b, plen, LEAF, 0.0, d)
-            return
+                return n_nodes, plen, TERMINAL, float(reward(st, seat, tie_mode)), d
+            return n_nodes, plen, LEAF, 0.0, d
         # selection by UCB1 (all children visited at least once here; a filtered root action has none)
         log_n = math.log(visits[node])
         best_a = 0
@@ -323,13 +235,12 @@ def _descend(cfg, inp, tree, scr, b, n_allowed):
                 best_u = u
                 best_a = x
         node = children[node, best_a]
-        _step_pair(st, seat, best_a, _opp_action(opp, st, seat, rng), sim_ws)
+        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
         path[plen] = node
         plen += 1
         d += 1
         if is_done(st):
-            _end_descent(scr, b, plen, TERMINAL, float(reward(st, seat, tie_mode)), d)
-            return
+            return n_nodes, plen, TERMINAL, float(reward(st, seat, tie_mode)), d
 
 
 @njit(cache=True)
@@ -344,55 +255,39 @@ def _sample(probs, rng):
 
 
 @njit(cache=True)
-def _rollout(cfg, inp, scr, b, probs, use_probs):
-    """Play both sides of game ``b`` from ``scr.states[b]`` (at ``scr.leaf_depth[b]`` below the root) to a
-    terminal state or ``cfg.depth``; the searcher draws from ``probs`` when ``use_probs``, else uniformly, the
-    opponent is the rollout model ``cfg.roll_kind``. Returns the value (terminal reward or 0)."""
-    st = scr.states[b]
-    sim_ws = scr.sim_ws[b]
-    rng = inp.rngs[b]
-    seat = inp.seats[b]
-    opp = _game_opponent(cfg.roll_kind, inp, scr, b)
-    d = scr.leaf_depth[b]
-    while d < cfg.depth:
+def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_idx, opp_val):
+    """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
+    while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
-        _step_pair(st, seat, a_me, _opp_action(opp, st, seat, rng), sim_ws)
+        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
         d += 1
         if is_done(st):
-            return float(reward(st, seat, cfg.tie_mode))
+            return float(reward(st, seat, tie_mode))
     return 0.0
 
 
 @njit(cache=True, inline="always")
-def _finish(cfg, inp, tree, scr, b, probs, use_probs):
-    """The rollout (when the descent stopped at a LEAF) and the backpropagation of game ``b``'s iteration: the
-    value is added to every node of the path (values are always from the searcher's view)."""
-    v = scr.leaf_value[b]
-    if scr.status[b] == LEAF:
-        v = _rollout(cfg, inp, scr, b, probs, use_probs)
-    path = scr.path[b]
-    visits = tree.visits[b]
-    value_sum = tree.value_sum[b]
-    for i in range(scr.path_len[b]):
+def _backprop(path, plen, visits, value_sum, v):
+    for i in range(plen):
         nd = path[i]
         visits[nd] += 1
         value_sum[nd] += v
 
 
 @njit(cache=True)
-def _root_stats(tree, b, out_visits, out_values):
-    """Game ``b``'s root visit counts and mean values per action; returns the robust child."""
+def _root_stats(children, visits, value_sum, out_visits, out_values):
+    """Root visit counts and mean values per action; returns the robust child."""
     best = 0
     best_n = -1
     best_q = -1e300
     for a in range(NUM_ACTIONS):
-        ch = tree.children[b, 0, a]
+        ch = children[0, a]
         n = 0
         q = 0.0
         if ch >= 0:
-            n = tree.visits[b, ch]
+            n = visits[ch]
             if n > 0:
-                q = tree.value_sum[b, ch] / n
+                q = value_sum[ch] / n
         out_visits[a] = n
         out_values[a] = q
         if n > best_n or (n == best_n and q > best_q):
@@ -412,71 +307,214 @@ def _count(allowed):
 
 
 @njit(cache=True)
-def search_batch(config, inputs, trees, scratch, result):
-    """Vanilla UCT for every game of ``inputs.roots`` (a :class:`SearchInput`), with the scalars of ``config`` (a
-    :class:`SearchConfig`), the memory of ``trees`` / ``scratch`` (a :class:`SearchWorkspace`'s :class:`Tree` and
-    :class:`Scratch`); writes ``result`` (a :class:`SearchResult` of arrays ``[B]``, ``[B, 6]``, ``[B, 6]``). The
-    searcher's rollout actions are uniform; the opponent is ``config.opp_kind`` in the tree and
-    ``config.roll_kind`` in the rollouts (RANDOM for the paper). Bundles as plain tuples or NamedTuples."""
-    cfg = SearchConfig(*config)
-    inp = SearchInput(*inputs)
-    tree = Tree(*trees)
-    scr = Scratch(*scratch)
-    out = SearchResult(*result)
+def search_batch(
+    roots,
+    seats,
+    budgets,
+    depth,
+    c,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    path,
+    opp_kind,
+    roll_kind,
+    opp_mem,
+    opp_net,
+    opp_idx,
+    opp_val,
+    allowed,
+    out_actions,
+    out_visits,
+    out_values,
+):
+    """Vanilla UCT with uniform random rollouts for every game ``b`` of ``roots [B, S]``.
+
+    ``seats [B]`` the searching player, ``budgets [B]`` the iterations of each game's search, ``rngs [B, 1]``
+    the per-game streams, ``opp_kind`` / ``roll_kind`` the opponent model in the tree / in the rollouts (agent
+    kinds of :mod:`pomrl.agents` or LEARNED; RANDOM for the paper), ``opp_net`` the learned model's flat weights
+    (any float32 array when unused), ``allowed [B, 6]`` the root actions each search may take, the other arrays
+    from a :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
+    """
     dummy = np.zeros(NUM_ACTIONS, dtype=np.float64)
-    for b in range(inp.roots.shape[0]):
-        n_alw = _count(inp.allowed[b])
-        _reset_tree(tree, b)
-        for _ in range(inp.budgets[b]):
-            _descend(cfg, inp, tree, scr, b, n_alw)
-            _finish(cfg, inp, tree, scr, b, dummy, False)
-        out.action[b] = _root_stats(tree, b, out.visits[b], out.values[b])
+    for b in range(roots.shape[0]):
+        ch = children[b]
+        nch = n_children[b]
+        vis = visits[b]
+        vs = value_sum[b]
+        pth = path[b]
+        rng = rngs[b]
+        st = states[b]
+        sws = sim_ws[b]
+        seat = seats[b]
+        om = opp_mem[b]
+        oix = opp_idx[b]
+        ova = opp_val[b]
+        alw = allowed[b]
+        n_alw = _count(alw)
+        _reset_tree(ch, nch, vis, vs)
+        n_nodes = 1
+        for _ in range(budgets[b]):
+            n_nodes, plen, status, v, d = _descend(
+                roots[b],
+                seat,
+                depth,
+                c,
+                tie_mode,
+                rng,
+                st,
+                sws,
+                ch,
+                nch,
+                vis,
+                vs,
+                n_nodes,
+                pth,
+                opp_kind,
+                om,
+                opp_net,
+                oix,
+                ova,
+                alw,
+                n_alw,
+            )
+            if status == LEAF:
+                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om, opp_net, oix, ova)
+            _backprop(pth, plen, vis, vs, v)
+        out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
 
 
 @njit(cache=True)
-def reset_batch_trees(trees, batch):
-    """Start a new search in games 0..batch-1 of ``trees`` (a :class:`Tree`): root node only."""
-    tree = Tree(*trees)
+def reset_batch_trees(children, n_children, visits, value_sum, n_nodes, batch):
+    """Start a new search in games 0..batch-1 (root node only)."""
     for b in range(batch):
-        _reset_tree(tree, b)
+        _reset_tree(children[b], n_children[b], visits[b], value_sum[b])
+        n_nodes[b] = 1
 
 
 @njit(cache=True)
-def descend_batch(config, inputs, trees, scratch, iteration):
+def descend_batch(
+    roots,
+    seats,
+    depth,
+    c,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    children,
+    n_children,
+    visits,
+    value_sum,
+    n_nodes,
+    path,
+    path_len,
+    status,
+    leaf_value,
+    leaf_depth,
+    opp_kind,
+    opp_mem,
+    opp_net,
+    opp_idx,
+    opp_val,
+    allowed,
+    budgets,
+    iteration,
+):
     """Selection + expansion of iteration ``iteration`` in every game whose budget is larger (the others get
-    status SKIPPED); leaves the reached states in ``scratch.states`` (bundles as in :func:`search_batch`)."""
-    cfg = SearchConfig(*config)
-    inp = SearchInput(*inputs)
-    tree = Tree(*trees)
-    scr = Scratch(*scratch)
-    for b in range(inp.roots.shape[0]):
-        if iteration >= inp.budgets[b]:
-            scr.status[b] = SKIPPED
+    status SKIPPED); leaves the reached states in ``states``."""
+    for b in range(roots.shape[0]):
+        if iteration >= budgets[b]:
+            status[b] = SKIPPED
             continue
-        _descend(cfg, inp, tree, scr, b, _count(inp.allowed[b]))
+        nn, plen, stt, v, d = _descend(
+            roots[b],
+            seats[b],
+            depth,
+            c,
+            tie_mode,
+            rngs[b],
+            states[b],
+            sim_ws[b],
+            children[b],
+            n_children[b],
+            visits[b],
+            value_sum[b],
+            n_nodes[b],
+            path[b],
+            opp_kind,
+            opp_mem[b],
+            opp_net,
+            opp_idx[b],
+            opp_val[b],
+            allowed[b],
+            _count(allowed[b]),
+        )
+        n_nodes[b] = nn
+        path_len[b] = plen
+        status[b] = stt
+        leaf_value[b] = v
+        leaf_depth[b] = d
 
 
 @njit(cache=True)
-def finish_batch(config, inputs, trees, scratch, probs):
-    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent the rollout model) and
-    backpropagation of the games :func:`descend_batch` left (games with status SKIPPED are left alone)."""
-    cfg = SearchConfig(*config)
-    inp = SearchInput(*inputs)
-    tree = Tree(*trees)
-    scr = Scratch(*scratch)
-    for b in range(inp.seats.shape[0]):
-        if scr.status[b] == SKIPPED:
+def finish_batch(
+    seats,
+    depth,
+    tie_mode,
+    rngs,
+    states,
+    sim_ws,
+    visits,
+    value_sum,
+    path,
+    path_len,
+    status,
+    leaf_value,
+    leaf_depth,
+    probs,
+    opp_kind,
+    opp_mem,
+    opp_net,
+    opp_idx,
+    opp_val,
+):
+    """Rollouts (searcher's actions drawn from ``probs [B, 6]``, the opponent model's) and backpropagation
+    (games with status SKIPPED are left alone)."""
+    for b in range(seats.shape[0]):
+        if status[b] == SKIPPED:
             continue
-        _finish(cfg, inp, tree, scr, b, probs[b], True)
+        v = leaf_value[b]
+        if status[b] == LEAF:
+            v = _rollout(
+                states[b],
+                seats[b],
+                leaf_depth[b],
+                depth,
+                tie_mode,
+                rngs[b],
+                sim_ws[b],
+                probs[b],
+                True,
+                opp_kind,
+                opp_mem[b],
+                opp_net,
+                opp_idx[b],
+                opp_val[b],
+            )
+        _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
 
 
 @njit(cache=True)
-def root_stats_batch(trees, batch, result):
-    """Robust child, root visits and mean values of games 0..batch-1 of ``trees`` into ``result``."""
-    tree = Tree(*trees)
-    out = SearchResult(*result)
+def root_stats_batch(children, visits, value_sum, batch, out_actions, out_visits, out_values):
+    """Robust child, root visits and mean values for games 0..batch-1."""
     for b in range(batch):
-        out.action[b] = _root_stats(tree, b, out.visits[b], out.values[b])
+        out_actions[b] = _root_stats(children[b], visits[b], value_sum[b], out_visits[b], out_values[b])
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -519,11 +557,10 @@ def _check_roots(states: np.ndarray, seats: np.ndarray) -> None:
 class UCTSearch:
     """A reusable UCT searcher: fixed parameters, one workspace, one random stream per batch slot.
 
-    ``search(states [B, S] int16, seats [B]) -> SearchResult(action int64 [B], visits float32 [B, 6], values float32
-    [B, 6])`` (a :class:`SearchResult`, which unpacks as ``action, visits, values``). ``visits`` are the root visit
-    counts (they sum to the game's budget, ``rollouts`` by default), ``values`` the mean backed-up value of each
-    root action (0 for an action never tried, which only happens when the budget is below the number of root
-    actions, or for an action the safe filter removed).
+    ``search(states [B, S] int16, seats [B]) -> (actions int64 [B], visits float32 [B, 6], values float32 [B, 6])``.
+    ``visits`` are the root visit counts (they sum to the game's budget, ``rollouts`` by default), ``values`` the
+    mean backed-up value of each root action (0 for an action never tried, which only happens when the budget is
+    below the number of root actions, or for an action the safe filter removed).
 
     ``rollout_policy``: optional callable ``(states [n, S] int16, seats [n] int64) -> probs [n, 6]`` (rows summing
     to 1); when given, the searcher's rollout actions are drawn from the probabilities of the expanded leaf state
@@ -605,9 +642,8 @@ class UCTSearch:
 
     def search(
         self, states: np.ndarray, seats, rngs: np.ndarray | None = None, budgets: np.ndarray | None = None
-    ) -> SearchResult:
-        """Search every game of the batch (a :class:`SearchResult` of ``[B]`` / ``[B, 6]`` arrays); see the class
-        docstring.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Search every game of the batch; see the class docstring.
 
         ``rngs`` (optional, uint64 ``[B, 1]``): draw from these streams (advanced in place) instead of the
         searcher's own, e.g. one stream per game so that a game's moves do not depend on the games before it.
@@ -632,45 +668,80 @@ class UCTSearch:
             ws.budgets[:batch] = budgets
         if self.action_filter == "safe":
             safe_action_mask_batch(states, seats, self._mem, ws.allowed[:batch])
+        actions = np.zeros(batch, dtype=np.int64)
+        visits = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
+        values = np.zeros((batch, NUM_ACTIONS), dtype=np.float32)
         if rngs is None:
             rngs = self.rngs[:batch]
         elif rngs.dtype != np.uint64 or rngs.shape != (batch, 1):
             raise ValueError(f"rngs: expected uint64 [{batch}, 1], got {rngs.dtype} {list(rngs.shape)}")
-        inputs = SearchInput(states, seats, ws.budgets, ws.allowed, rngs, self.opponent_weights)
-        result = SearchResult(
-            action=np.zeros(batch, dtype=np.int64),
-            visits=np.zeros((batch, NUM_ACTIONS), dtype=np.float32),
-            values=np.zeros((batch, NUM_ACTIONS), dtype=np.float32),
-        )
         if self.rollout_policy is None:
-            search_batch(tuple(self.config), tuple(inputs), tuple(ws.tree), tuple(ws.scratch), tuple(result))
+            search_batch(
+                states,
+                seats,
+                ws.budgets,
+                self.depth,
+                self.c,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.children,
+                ws.n_children,
+                ws.visits,
+                ws.value_sum,
+                ws.path,
+                self.opponent_kind,
+                self.rollout_opponent_kind,
+                ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_idx,
+                ws.opp_val,
+                ws.allowed,
+                actions,
+                visits,
+                values,
+            )
         else:
-            self._search_biased(inputs, ws, result)
-        return result
+            self._search_biased(states, seats, ws, rngs, actions, visits, values)
+        return actions, visits, values
 
-    @property
-    def config(self) -> SearchConfig:
-        """The scalars the compiled search reads (from the searcher's current attributes)."""
-        return SearchConfig(
-            depth=self.depth,
-            c=self.c,
-            tie_mode=self.tie_mode,
-            opp_kind=self.opponent_kind,
-            roll_kind=self.rollout_opponent_kind,
-        )
-
-    def _search_biased(self, inputs: SearchInput, ws: SearchWorkspace, result: SearchResult) -> None:
-        batch = inputs.roots.shape[0]
-        seats = inputs.seats
-        config, inp, tree, scr = tuple(self.config), tuple(inputs), tuple(ws.tree), tuple(ws.scratch)
-        reset_batch_trees(tree, batch)
+    def _search_biased(self, states, seats, ws, rngs, actions, visits, values) -> None:
+        batch = states.shape[0]
+        reset_batch_trees(ws.children, ws.n_children, ws.visits, ws.value_sum, ws.n_nodes, batch)
         probs = np.zeros((batch, NUM_ACTIONS), dtype=np.float64)
         for it in range(int(ws.budgets[:batch].max())):
-            descend_batch(config, inp, tree, scr, it)
-            need = np.flatnonzero(ws.scratch.status[:batch] == LEAF)
+            descend_batch(
+                states,
+                seats,
+                self.depth,
+                self.c,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.children,
+                ws.n_children,
+                ws.visits,
+                ws.value_sum,
+                ws.n_nodes,
+                ws.path,
+                ws.path_len,
+                ws.status,
+                ws.leaf_value,
+                ws.leaf_depth,
+                self.opponent_kind,
+                ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_idx,
+                ws.opp_val,
+                ws.allowed,
+                ws.budgets,
+                it,
+            )
+            need = np.flatnonzero(ws.status[:batch] == LEAF)
             if need.size:
-                p = self.rollout_policy(ws.scratch.states[need].copy(), seats[need].copy())
-                p = np.asarray(p, dtype=np.float64)
+                p = np.asarray(self.rollout_policy(ws.states[need].copy(), seats[need].copy()), dtype=np.float64)
                 if p.shape != (need.size, NUM_ACTIONS):
                     raise ValueError(f"rollout_policy: expected probabilities [{need.size}, 6], got {list(p.shape)}")
                 if not np.all(np.isfinite(p)) or np.any(p < 0):
@@ -679,8 +750,28 @@ class UCTSearch:
                 if np.any(tot <= 0):
                     raise ValueError("rollout_policy: every row of probabilities must have a positive sum")
                 probs[need] = p / tot
-            finish_batch(config, inp, tree, scr, probs)
-        root_stats_batch(tree, batch, tuple(result))
+            finish_batch(
+                seats,
+                self.depth,
+                self.tie_mode,
+                rngs,
+                ws.states,
+                ws.sim_ws,
+                ws.visits,
+                ws.value_sum,
+                ws.path,
+                ws.path_len,
+                ws.status,
+                ws.leaf_value,
+                ws.leaf_depth,
+                probs,
+                self.rollout_opponent_kind,
+                ws.opp_mem,
+                self.opponent_weights,
+                ws.opp_idx,
+                ws.opp_val,
+            )
+        root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
 
 
 def _check_weights(weights) -> np.ndarray:
@@ -706,11 +797,10 @@ def uct_search(
     rollout_opponent: str | None = None,
     action_filter: str = "none",
     opponent_weights: np.ndarray | None = None,
-) -> SearchResult:
-    """One search from one state (a fresh searcher): a :class:`SearchResult` of ``action`` (an int), ``visits [6]``
-    and mean ``values [6]``."""
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
     s = UCTSearch(
         rollouts, depth, c, tie_mode, seed, rollout_policy, opponent, rollout_opponent, action_filter, opponent_weights
     )
-    res = s.search(np.asarray(state)[None], [seat])
-    return SearchResult(action=int(res.action[0]), visits=res.visits[0], values=res.values[0])
+    a, v, q = s.search(np.asarray(state)[None], [seat])
+    return int(a[0]), v[0], q[0]
