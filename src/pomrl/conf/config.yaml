@@ -33,7 +33,7 @@ eval_every_s: 0           # seconds between evaluations while training (0 = only
 eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's convention; training boards never use it)
 eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws); the first gives the eval: line
 eval_action_filter: null  # the filter the evaluated policy acts with: null = the model's own (model.action_filter) | none | safe
-start_method: spawn       # multiprocessing start method: spawn (safe everywhere) | fork | forkserver
+start_method: forkserver  # multiprocessing start method: forkserver (imports once, forks each worker; Unix) | spawn (Windows) | fork
 allow_oversubscribe: false  # start even when workers x ~0.5 GB each exceeds this machine's memory (else: refused at once)
 
 env:
