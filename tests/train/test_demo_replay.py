@@ -244,4 +244,5 @@ def test_tiny_run_with_demo_replay_finishes_and_resumes(tmp_path):
     p = train_cli([*args, "total_frames=2400", f"resume={run}"], tmp_path, timeout=300)
     assert p.returncode == 0, p.stderr
     m = read_metrics(run / "metrics.csv")
-    assert m["frames"][-1] >= 2400 and not math.isnan(m["loss/replay_fill"][-1])
+    training = np.isnan(m["eval/greedy_reward_mean"])  # the last row is the end-of-run evaluation's
+    assert m["frames"][-1] >= 2400 and not math.isnan(m["loss/replay_fill"][training][-1])

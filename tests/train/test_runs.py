@@ -62,7 +62,8 @@ def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
     tr = training_rows(m)
     assert (m["train/win_rate"] + m["train/loss_rate"] + m["train/tie_rate"])[tr][-1] == pytest.approx(1.0)
     assert 0 <= m["train/kill_rate"][tr][-1] <= m["train/win_rate"][tr][-1] + m["train/tie_rate"][tr][-1]
-    assert 0 < m["train/bomb_rate"][tr][-1] < 1 and 0 < m["demo/policy_bomb_prob"][tr][-1] < 1
+    # the bomb rate is over the actions since the previous row: the last interval can be short, so over all rows
+    assert 0 < np.nanmean(m["train/bomb_rate"][tr]) < 1 and 0 < m["demo/policy_bomb_prob"][tr][-1] < 1
     # terminal rewards in [-1, 1]: the discounted return is the final reward shrunk by gamma^(T-1)
     assert abs(m["train/discounted_return"][tr][-1]) <= 1.0
     assert all(np.isfinite(m[f"adam/{n}"][tr]).any() for n in ("conv1", "conv4", "dense", "policy", "value"))

@@ -28,7 +28,7 @@ NUM_ACTIONS = 6
 
 ACTIVATIONS = {"relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh}
 
-#: the model config keys and their paper values (conf/model/paper.yaml)
+#: the model config keys and their paper values (pomrl/conf/model/paper.yaml)
 MODEL_DEFAULTS = {
     "channels": 32,
     "conv_layers": 4,
@@ -192,7 +192,7 @@ class Trunk(nn.Module):
 def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperator:
     """Build the paper's network as an ``ActorValueOperator`` (shared trunk, policy head, value head).
 
-    ``cfg`` holds the model options (``conf/model/paper.yaml``: channels, conv_layers, kernel_size, hidden,
+    ``cfg`` holds the model options (``pomrl/conf/model/paper.yaml``: channels, conv_layers, kernel_size, hidden,
     activation, masked_actions); None gives the paper's network. The policy samples by default
     (``InteractionType.RANDOM``); under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` it acts greedily.
     With ``masked_actions`` the policy is a ``MaskedCategorical`` reading the env's ``action_mask``; with

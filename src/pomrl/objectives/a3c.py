@@ -29,7 +29,7 @@ from torchrl.objectives.value import TD1Estimator
 
 from .imitation import PlannerImitationLoss, check_imitation_target
 
-#: the loss options (conf/algo/pi_a3c.yaml) and the paper's values
+#: the loss options (pomrl/conf/algo/pi_a3c.yaml) and the paper's values
 LOSS_DEFAULTS = {
     "gamma": 0.999,
     "value_coeff": 0.5,
