@@ -58,6 +58,9 @@ conformance: $(STAMP) ## replay the bundled reference traces through the simulat
 train: $(STAMP) ## train the recipe (variant=fast_static, 15 min): make train [opp=simple k=1 seed=1 variant=paper_pi_a3c_r75 ARGS="..."]
 	$(PY) -m pomrl.train variant=$(variant) $(OVR) $(ARGS)
 
+distill: $(STAMP) ## teach a filtered policy to act without the filter: make distill TEACHER=runs/<run> [ARGS="time_limit_s=2700"]
+	$(PY) -m pomrl.distill teacher=$(TEACHER) $(ARGS)
+
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
 
@@ -80,4 +83,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train evaluate sweep plot ship play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train distill evaluate sweep plot ship play clean clean-numba

@@ -116,7 +116,8 @@ class CheckpointPolicy:
     generator. ``masked`` / ``safe``: the network's ``model.masked_actions`` / ``model.action_filter == "safe"``
     inputs, computed here from the state (the safe-action mask of :mod:`pomrl.agents.safe_random`);
     ``learned_threshold``: the network's ``model.action_filter == "learned"`` (the policy acts within the actions
-    its own ``safety_net`` calls safe, :func:`pomrl.models.actor_critic.learned_safe_mask`). The forward
+    its own ``safety_net`` calls safe, :func:`pomrl.models.actor_critic.learned_safe_mask`); ``danger_planes``:
+    the network's ``model.danger_planes`` (:mod:`pomrl.features.danger`, appended to the 28 planes). The forward
     pass runs with
     ``threads`` torch threads (1 by default: at a few games per call extra threads only contend; measured
     1.1 ms vs 35 ms per B=1 call with 2 threads on a busy 2-core machine).
@@ -131,8 +132,10 @@ class CheckpointPolicy:
         threads: int = 1,
         safe: bool = False,
         learned_threshold: float | None = None,
+        danger_planes: int = 0,
     ) -> None:
         self.model = model.eval()
+        self.danger_planes = int(danger_planes)
         self.safe = safe
         self.learned = learned_threshold  # None, or the threshold of the model's SafetyNet filter
         self.threads = threads
@@ -200,6 +203,10 @@ class CheckpointPolicy:
         self.trackers[rows] = trackers
         planes = new_planes(n)
         featurize_batch(states, trackers, seats, planes)
+        if self.danger_planes:
+            from .features.danger import danger_planes
+
+            planes = np.concatenate([planes, danger_planes(states, self.danger_planes)], axis=1)
         data = {"observation": torch.from_numpy(planes)}
         if self.masked:
             mask = np.zeros((n, 6), dtype=np.bool_)
@@ -263,4 +270,5 @@ def policy_from_weights(
         learned_threshold=float(model_cfg.get("safety_threshold", 0.5))
         if model_cfg.get("action_filter") == "learned"
         else None,
+        danger_planes=int(model_cfg.get("danger_planes", 0) or 0),
     )

@@ -23,6 +23,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "config": ("env", "opp", "demo", "algo", "model", "logger", "variant"),
     "evaluate": ("env", "opp", "demo"),
     "play": ("env", "opp", "demo"),
+    "distill": ("env",),
 }
 #: keys that moved: an override of the old key is refused with one line naming the new one
 RENAMED: dict[str, dict[str, str]] = {

@@ -201,7 +201,7 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
         raise ValueError("algo.rollout is now algo.collect (loop | collector)")
     if algo.get("collect") not in COLLECT_MODES:
         raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
-    model_options(cfg["model"])
+    _check_model(cfg["model"])
 
     backend = cfg["logger"].get("backend")
     if backend not in LOGGERS:
@@ -218,7 +218,7 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
 def _check_eval(cfg: Mapping[str, Any]) -> None:
     """The evaluation keys: ``eval_games`` >= 0, ``eval_every_s`` >= 0, ``eval_seed`` >= 0, ``eval_modes`` a
     non-empty list of distinct greedy | sample, ``eval_action_filter`` null (the model's own) | none | safe |
-    learned (missing keys: no evaluation); ``model.action_filter: learned`` is refused (an acting filter)."""
+    learned (missing keys: no evaluation)."""
     if cfg.get("eval_games") is None:
         return
     _int(cfg, "eval_games", 0, "")
@@ -237,11 +237,23 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
         raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     if action_filter == "learned" and not cfg.get("model", {}).get("safety_net", False):
         raise ValueError("eval_action_filter=learned needs model.safety_net=true (and algo.safety_net_coeff > 0)")
-    if cfg.get("model", {}).get("action_filter") == "learned":
+
+
+def _check_model(model: Mapping[str, Any]) -> None:
+    """The model options (:func:`pomrl.models.model_options`) that training can build: not ``action_filter:
+    learned`` (an acting filter) and not ``danger_planes`` (the training env emits the paper's 28 planes; the
+    danger planes are read by students of ``pomrl.distill``)."""
+    opts = model_options(model)
+    if opts["action_filter"] == "learned":
         raise ValueError(
             "model.action_filter=learned is an acting filter (evaluation, play): train with model.action_filter="
             "safe or none, model.safety_net=true and algo.safety_net_coeff > 0, and evaluate with "
             "eval_action_filter=learned"
+        )
+    if opts["danger_planes"]:
+        raise ValueError(
+            "model.danger_planes > 0: the training env emits the paper's 28 planes; danger planes are for "
+            "students of python -m pomrl.distill"
         )
 
 

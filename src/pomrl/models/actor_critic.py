@@ -40,6 +40,7 @@ MODEL_DEFAULTS = {
     "action_filter": "none",
     "safety_net": False,
     "safety_threshold": 0.5,
+    "danger_planes": 0,
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
 #: ``model.action_filter``: none (paper) | safe (the simulator's safe-action mask, env ``safe_mask``) | learned
@@ -101,10 +102,21 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     opts["safety_net"] = bool(opts["safety_net"])
     if opts["action_filter"] == "learned" and not opts["safety_net"]:
         raise ValueError("model.action_filter=learned needs a model with model.safety_net=true")
+    from ..features.danger import DANGER_PLANES_MAX
+
+    k = opts["danger_planes"]
+    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= DANGER_PLANES_MAX:
+        raise ValueError(f"model.danger_planes must be an integer in 0..{DANGER_PLANES_MAX}, got {k!r}")
     t = opts["safety_threshold"]
     if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t < 1.0:
         raise ValueError(f"model.safety_threshold must be a number in (0, 1), got {t!r}")
     return opts
+
+
+def input_planes(cfg: Mapping[str, Any] | None) -> int:
+    """The number of observation planes the network ``cfg`` reads: the paper's 28, plus ``model.danger_planes``
+    (:mod:`pomrl.features.danger`, appended after them)."""
+    return NUM_PLANES + model_options(cfg)["danger_planes"]
 
 
 class SafetyNet(nn.Module):
@@ -115,10 +127,10 @@ class SafetyNet(nn.Module):
     safe (:func:`learned_safe_mask`), so a trained agent needs no simulator filter. 2 conv layers x 16 filters
     (3x3) and a dense layer of 128 units (a global view: the filter's reasoning spans blast lines and escapes)."""
 
-    def __init__(self, channels: int = 16, hidden: int = 128) -> None:
+    def __init__(self, channels: int = 16, hidden: int = 128, planes: int = NUM_PLANES) -> None:
         super().__init__()
         self.layers = nn.Sequential(
-            nn.Conv2d(NUM_PLANES, channels, 3, padding=1),
+            nn.Conv2d(planes, channels, 3, padding=1),
             nn.ReLU(),
             nn.Conv2d(channels, channels, 3, padding=1),
             nn.ReLU(),
@@ -211,7 +223,7 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     opts = model_options(cfg)
     act = ACTIVATIONS[opts["activation"]]
     conv = ConvNet(
-        in_features=NUM_PLANES,
+        in_features=NUM_PLANES + opts["danger_planes"],
         num_cells=[opts["channels"]] * opts["conv_layers"],
         kernel_sizes=opts["kernel_size"],
         strides=1,
@@ -243,7 +255,8 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
     model = ActorValueOperator(common, policy_head, value_head)
     if opts["safety_net"]:  # a submodule of its own: in parameters() and state_dict(), never in the forward
-        model.safety_net = TensorDictModule(SafetyNet(), in_keys=["observation"], out_keys=["safety_logits"])
+        net = SafetyNet(planes=NUM_PLANES + opts["danger_planes"])
+        model.safety_net = TensorDictModule(net, in_keys=["observation"], out_keys=["safety_logits"])
         model.safety_net.threshold = float(opts["safety_threshold"])
     return model
 

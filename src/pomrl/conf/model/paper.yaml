@@ -9,5 +9,6 @@ masked_actions: false     # true: MaskedCategorical on the env's action_mask; pa
 action_filter: none       # none (paper) | safe: sample only actions safe_random's check does not prove fatal (env safe_mask; needs demo.action_filter=safe when k > 0) | learned: acting only (evaluation), within the safety_net's safe actions
 safety_net: false         # true: a small network of its own (2 conv x 16 + dense 128) learns the filter's safe_mask (algo.safety_net_coeff)
 safety_threshold: 0.5     # the learned filter allows an action when the safety_net's P(safe) >= this
+danger_planes: 0          # 0 (paper: 28 planes) | K <= 15: K more planes, the cells the known bombs/flames make deadly after steps 1..K (pomrl.features.danger); students of pomrl.distill only
 compute_dtype: auto       # trunk arithmetic: auto (bfloat16 where the CPU has native bf16, e.g. AMX) | float32
                           # | bfloat16; weights, gradients, heads and losses stay float32; paper: float32

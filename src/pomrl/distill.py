@@ -1,0 +1,381 @@
+"""Distil a filtered policy into one that acts without the filter: ``python -m pomrl.distill teacher=RUN_DIR``.
+
+The teacher is a network trained with the safe-action filter (``model.action_filter=safe``, e.g. ``make train``):
+it wins against Static only because the filter removes the actions that the simulator proves fatal, and its own
+logits on those actions are untrained. The student is the same network without the filter (optionally reading
+``model.danger_planes``, :mod:`pomrl.features.danger`), initialised from the teacher, and taught by DAgger:
+
+1. **Collect.** ``num_envs`` games against the opponent; round 0 is played by the teacher (within the filter),
+   every later round by the student on a ``student_share`` of the games (its own mistakes are where it needs
+   labels). Every state with an unsafe action is kept, a ``keep_quiet`` share of the others.
+2. **Label.** Each kept state gets the teacher's policy restricted to the safe actions (softmax of its logits
+   masked by the env's ``safe_mask``) and the mask itself.
+3. **Train** on everything collected so far, ``steps_per_round`` minibatches drawn uniformly: the
+   cross-entropy to the teacher's restricted policy plus a hinge that pushes every unsafe logit ``margin`` below
+   the log-sum-exp of the safe ones (``sum_unsafe relu(z_a - logsumexp_safe(z) + margin)``). The cross-entropy
+   alone removes unsafe mass only as fast as that mass shrinks (its gradient on an unsafe logit is the action's
+   probability); the hinge keeps pushing until the margin holds.
+
+The game reward is not used here: the teacher learned from it (with the filter), the student learns from the
+teacher and the filter's labels, and at the end **acts with no filter** (its checkpoint says
+``model.action_filter: none``). The run directory holds ``config.yaml``, ``metrics.csv`` (one row per round),
+``distill.log``, ``last.pt`` (every round) and ``final.pt`` (shipped-model format), and ``eval.json`` (the same
+protocol as training's: ``eval_games`` games against the opponent, ``eval_seed``, each of ``eval_modes``), whose
+last line is the ``eval:`` contract line; ``python -m pomrl.evaluate agent=checkpoint ckpt=RUN_DIR opp=...`` plays
+the same games. Exit status: 0 done, 2 bad configuration or teacher (one line on stderr, nothing written).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from .config import CONF_DIR, ConfigError, check_group_choices
+
+METRICS = (
+    "round",
+    "wall_s",
+    "frames",
+    "states",
+    "student_share",
+    "collect_reward",
+    "collect_suicide",
+    "ce",
+    "hinge",
+    "unsafe_mass",
+    "updates",
+    "eval_reward",
+    "eval_suicide",
+)
+
+
+def check_config(cfg: dict[str, Any]) -> None:
+    """One-line ValueErrors for impossible values (before anything is written)."""
+    if not cfg.get("teacher"):
+        raise ValueError("teacher=<run dir or checkpoint> is required (a policy trained with model.action_filter=safe)")
+    for key, lo in (("rounds", 1), ("states_per_round", 1), ("steps_per_round", 1), ("batch_size", 1), ("num_envs", 1)):
+        v = cfg.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ValueError(f"{key} must be an integer >= {lo}, got {v!r}")
+    for key in ("eval_games", "round_eval_games", "seed", "eval_seed"):
+        v = cfg.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{key} must be an integer >= 0, got {v!r}")
+    for key, lo, hi in (("student_share", 0.0, 1.0), ("keep_quiet", 0.0, 1.0)):
+        v = cfg.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+            raise ValueError(f"{key} must be a number in [{lo}, {hi}], got {v!r}")
+    for key in ("lr", "margin", "time_limit_s"):
+        v = cfg.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or v < 0 or (key == "lr" and v == 0):
+            raise ValueError(f"{key} must be a number {'> 0' if key == 'lr' else '>= 0'}, got {v!r}")
+    modes = cfg.get("eval_modes")
+    if not isinstance(modes, list) or not modes or any(m not in ("greedy", "sample") for m in modes):
+        raise ValueError(f"eval_modes must be a non-empty list of greedy | sample, got {modes!r}")
+
+
+def load_teacher(path: str) -> tuple[torch.nn.Module, dict[str, Any], str]:
+    """The teacher network, its model config and its opponent's name, from a run directory or checkpoint."""
+    from .checkpoint import KINDS, find_checkpoint, load_checkpoint
+    from .models import make_actor_critic
+
+    data = load_checkpoint(find_checkpoint(path), kinds=tuple(KINDS))
+    model_cfg = dict(data["config"].get("model", {}))
+    if model_cfg.get("danger_planes", 0):
+        raise ValueError(f"teacher {path}: reads danger planes; a teacher must read the env's 28 planes")
+    model = make_actor_critic(model_cfg)
+    model.load_state_dict(data["model"])
+    opp = (data["config"].get("opp") or {}).get("name")
+    return model.eval(), model_cfg, opp
+
+
+def make_student(teacher: torch.nn.Module, teacher_cfg: dict[str, Any], danger_planes: int):
+    """The student: the teacher's network without a filter, action mask or safety net, reading ``danger_planes``
+    more planes, initialised from the teacher (the first conv layer's weights on the new planes start at zero, so
+    the student starts as the teacher's unfiltered policy). Returns ``(model, model_cfg)``."""
+    from .models import make_actor_critic
+
+    cfg = {**teacher_cfg, "action_filter": "none", "masked_actions": False, "safety_net": False}
+    cfg["danger_planes"] = int(danger_planes)
+    student = make_actor_critic(cfg)
+    theirs = teacher.state_dict()
+    state = student.state_dict()
+    for key, value in state.items():
+        t = theirs[key]
+        if t.shape == value.shape:
+            state[key] = t.clone()
+        else:  # the first conv layer: [out, 28 + K, kh, kw] from [out, 28, kh, kw]
+            state[key] = torch.zeros_like(value)
+            state[key][:, : t.shape[1]] = t
+    student.load_state_dict(state)
+    return student, cfg
+
+
+def policy_logits(model: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
+    """The policy head's unmasked logits of ``model`` (a :func:`pomrl.models.make_actor_critic`) on ``obs``."""
+    trunk = model.module[0].module
+    head = model.get_policy_head().module[0].module
+    return head(trunk(obs))
+
+
+def distill_loss(logits: torch.Tensor, target: torch.Tensor, safe: torch.Tensor, margin: float):
+    """``(loss, ce, hinge, unsafe_mass)``: the cross-entropy of the student's ``logits`` to the teacher's
+    restricted policy ``target`` plus the hinge ``sum_{a unsafe} relu(z_a - logsumexp_{safe}(z) + margin)``, both
+    means over the states; ``unsafe_mass`` is the student's mean probability of the unsafe actions (detached)."""
+    logp = torch.log_softmax(logits, -1)
+    ce = -(target * logp.clamp_min(-1e4)).sum(-1).mean()
+    safe_lse = torch.logsumexp(logits.masked_fill(~safe, float("-inf")), -1, keepdim=True)
+    hinge = (torch.relu(logits - safe_lse + margin) * (~safe)).sum(-1).mean()
+    loss = ce + hinge if margin > 0 else ce
+    with torch.no_grad():
+        unsafe_mass = (logp.exp() * (~safe)).sum(-1).mean()
+    return loss, ce.detach(), hinge.detach(), unsafe_mass
+
+
+class DaggerGames:
+    """``num_envs`` games against ``opp`` (:mod:`pomrl.envs.games`, with the env's ``safe_mask``) and the
+    growing dataset of kept states: observations (float16, the student's planes), safe masks and the teacher's
+    restricted policies, preallocated for ``capacity`` states."""
+
+    def __init__(self, cfg: dict[str, Any], opp: str, danger_planes: int, capacity: int) -> None:
+        from .envs.games import make_games, reset_games
+        from .features.planes import NUM_PLANES
+
+        seed = int(np.random.SeedSequence(int(cfg["seed"]), spawn_key=(7,)).generate_state(1, np.uint64)[0] >> 1)
+        env = cfg["env"]
+        self.g = make_games(
+            int(cfg["num_envs"]), opp, env.get("start_mode", "random_corners"), env.get("tie_mode", "paper"),
+            seed=seed, safe_mask=True,
+        )  # fmt: skip
+        self.k = int(danger_planes)
+        self.out = reset_games(self.g)
+        planes = NUM_PLANES + self.k
+        self.obs = np.zeros((capacity, planes, 8, 8), dtype=np.float16)
+        self.safe = np.zeros((capacity, 6), dtype=np.bool_)
+        self.target = np.zeros((capacity, 6), dtype=np.float32)
+        self.size = 0
+        self.frames = 0
+        self.torch_rng = torch.Generator().manual_seed(seed)  # the actions' draws
+
+    def observation(self) -> np.ndarray:
+        """The student's planes of the current states: the env's 28 and the danger planes."""
+        from .features.danger import danger_planes
+
+        if not self.k:
+            return self.out.obs
+        return np.concatenate([self.out.obs, danger_planes(self.out.state, self.k)], axis=1)
+
+    def collect(self, n, teacher, student, student_share, keep_quiet, rng) -> dict[str, float]:
+        """Play until ``n`` more states are kept (or the buffer is full); returns the finished games' mean reward
+        and suicide rate among those the student played (NaN when it played none)."""
+        from .envs.games import reset_games, step_games
+        from .features.planes import NUM_PLANES
+
+        B = self.g.num_envs
+        by_student = rng.random(B) < student_share
+        rewards, suicides = [], []
+        stop = min(self.size + n, self.obs.shape[0])
+        while self.size < stop:
+            obs = self.observation()
+            safe = self.out.safe_mask.copy()
+            with torch.no_grad():
+                x = torch.from_numpy(obs)
+                mask = torch.from_numpy(safe)
+                target = torch.softmax(policy_logits(teacher, x[:, :NUM_PLANES]).masked_fill(~mask, -torch.inf), -1)
+                probs = target.clone()
+                if by_student.any():
+                    rows = torch.from_numpy(np.flatnonzero(by_student))
+                    probs[rows] = torch.softmax(policy_logits(student, x[rows]), -1)
+            actions = torch.multinomial(probs, 1, generator=self.torch_rng).squeeze(-1).numpy().astype(np.int64)
+            keep = np.flatnonzero((~safe).any(-1) | (rng.random(B) < keep_quiet))[: stop - self.size]
+            j = slice(self.size, self.size + keep.size)
+            self.obs[j], self.safe[j], self.target[j] = obs[keep], safe[keep], target.numpy()[keep]
+            self.size += keep.size
+            self.frames += B
+            out = step_games(self.g, actions)
+            done = out.done[:, 0]
+            if done.any():
+                fresh = reset_games(self.g, mask=done)
+                for key in ("obs", "state", "seat", "mask", "safe_mask"):
+                    getattr(out, key)[done] = getattr(fresh, key)[done]
+                played = done & by_student
+                rewards += out.ep_reward[played, 0].tolist()
+                suicides += out.suicide[played, 0].tolist()
+                by_student[done] = rng.random(int(done.sum())) < student_share
+            self.out = out
+        return {"collect_reward": _mean(rewards), "collect_suicide": _mean(suicides)}
+
+
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
+def train_round(student, optimizer, games: DaggerGames, cfg, deadline: float, gen) -> dict[str, float]:
+    """``steps_per_round`` optimiser steps on minibatches of ``batch_size`` states drawn uniformly (by ``gen``)
+    from everything collected; stops at ``deadline`` (monotonic seconds). Returns the round's mean ce, hinge and
+    unsafe mass and its number of updates."""
+    bs = int(cfg["batch_size"])
+    sums, updates = np.zeros(3), 0
+    student.train()
+    for _ in range(int(cfg["steps_per_round"])):
+        if time.monotonic() > deadline:
+            break
+        idx = np.sort(torch.randint(games.size, (bs,), generator=gen).numpy())
+        x = torch.from_numpy(games.obs[idx]).float()
+        safe, target = torch.from_numpy(games.safe[idx]), torch.from_numpy(games.target[idx])
+        loss, ce, hinge, unsafe = distill_loss(policy_logits(student, x), target, safe, float(cfg["margin"]))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        sums += (ce.item(), hinge.item(), unsafe.item())
+        updates += 1
+    student.eval()
+    ce, hinge, unsafe = (sums / max(updates, 1)).tolist()
+    return {"ce": round(ce, 5), "hinge": round(hinge, 5), "unsafe_mass": round(unsafe, 6), "updates": updates}
+
+
+def evaluate_student(student, model_cfg, cfg, opp, modes, games, run_dir: Path | None) -> dict[str, Any]:
+    """The training protocol's evaluation (:func:`pomrl.a3c.runner.run_evaluation`) of the student's weights."""
+    from .a3c.runner import run_evaluation
+
+    ecfg = {
+        "eval_games": games,
+        "eval_seed": cfg["eval_seed"],
+        "eval_modes": modes,
+        "opp": {"name": opp},
+        "env": cfg["env"],
+        "eval_action_filter": None,
+        "model": model_cfg,
+    }
+    entry = run_evaluation(ecfg, student.state_dict(), lambda: False, run_dir)
+    assert entry is not None
+    return entry
+
+
+def save_student(path: Path, student, cfg, model_cfg, counters) -> None:
+    """The student as a shipped-model checkpoint (kind ``model``): ``load_policy`` and ``pomrl.evaluate`` read it."""
+    from .checkpoint import save_checkpoint
+
+    config = {**cfg, "model": model_cfg, "opp": {"name": cfg["opp"]}}
+    save_checkpoint(path, {"kind": "model", "model": student.state_dict(), "counters": counters, "config": config})
+
+
+def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] | None:
+    """Collect, label and train for ``rounds`` rounds (module docstring); returns the final evaluation entry."""
+    from .checkpoint import FINAL, LAST
+    from .evaluate import last_line
+
+    t0 = time.monotonic()
+    deadline = t0 + float(cfg["time_limit_s"]) if cfg["time_limit_s"] else float("inf")
+    torch.manual_seed(int(cfg["seed"]))
+    rng = np.random.default_rng(int(cfg["seed"]))
+    gen = torch.Generator().manual_seed(int(cfg["seed"]))
+    teacher, teacher_cfg, _ = load_teacher(cfg["teacher"])
+    k = int(cfg["model"]["danger_planes"])
+    student, model_cfg = make_student(teacher, teacher_cfg, k)
+    optimizer = torch.optim.Adam(student.parameters(), lr=float(cfg["lr"]))
+    games = DaggerGames(cfg, cfg["opp"], k, capacity=int(cfg["rounds"]) * int(cfg["states_per_round"]))
+    updates = 0
+    with open(run_dir / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=METRICS)
+        writer.writeheader()
+        for r in range(int(cfg["rounds"])):
+            if time.monotonic() > deadline:
+                break
+            share = 0.0 if r == 0 else float(cfg["student_share"])
+            row: dict[str, Any] = {"round": r, "student_share": share}
+            row.update(games.collect(int(cfg["states_per_round"]), teacher, student, share, cfg["keep_quiet"], rng))
+            row.update(train_round(student, optimizer, games, cfg, deadline, gen))
+            updates += row["updates"]
+            row.update(updates=updates, frames=games.frames, states=games.size, wall_s=round(time.monotonic() - t0, 1))
+            if cfg["round_eval_games"]:  # the learning curve: the first eval mode, on games of seed eval_seed + 1
+                rcfg = {**cfg, "eval_seed": int(cfg["eval_seed"]) + 1}
+                mode = cfg["eval_modes"][0]
+                s = evaluate_student(student, model_cfg, rcfg, cfg["opp"], [mode], cfg["round_eval_games"], None)[mode]
+                row.update(eval_reward=s["mean_reward"], eval_suicide=s["suicides"] / s["games"])
+            counters = {"frames": games.frames, "updates": updates, "wall_s": row["wall_s"], "rounds": r + 1}
+            save_student(run_dir / LAST, student, cfg, model_cfg, counters)
+            writer.writerow({key: row.get(key, "") for key in METRICS})
+            f.flush()
+            print(
+                f"round {r}: {games.size:,} states, ce {row['ce']:.3f} hinge {row['hinge']:.3f} "
+                f"unsafe mass {row['unsafe_mass']:.4f}, student games reward {row['collect_reward']:.2f} "
+                f"suicide {row['collect_suicide']:.2f}"
+                + (f", eval reward {row['eval_reward']:.2f}" if "eval_reward" in row else "")
+                + f", {row['wall_s']:.0f} s",
+                file=log,
+                flush=True,
+            )
+        save_student(run_dir / FINAL, student, cfg, model_cfg, counters)
+        if not cfg["eval_games"]:
+            return None
+        modes = list(cfg["eval_modes"])
+        entry = evaluate_student(student, model_cfg, cfg, cfg["opp"], modes, cfg["eval_games"], run_dir)
+        first = entry[entry["modes"][0]]
+        row = {"round": "eval", "wall_s": round(time.monotonic() - t0, 1), "frames": games.frames}
+        row.update(states=games.size, updates=updates, eval_reward=first["mean_reward"])
+        writer.writerow({**row, "eval_suicide": first["suicides"] / first["games"]})
+    entry["wall_s"] = round(time.monotonic() - t0, 1)
+    (run_dir / "eval.json").write_text(json.dumps(entry, indent=1))
+    for m in entry["modes"][1:]:
+        print(last_line(entry[m], f"eval ({m})"), file=log, flush=True)
+    print(last_line(first, "eval"), file=log, flush=True)
+    return entry
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="distill", version_base="1.3")
+def hydra_main(dcfg: DictConfig) -> None:
+    """The Hydra task: validate (and read the teacher), then distil in the run directory."""
+    from hydra.core.hydra_config import HydraConfig
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        cfg = OmegaConf.to_container(dcfg, resolve=True)
+        check_config(cfg)
+        from .models.actor_critic import model_options
+
+        model_options({"danger_planes": cfg["model"]["danger_planes"]})
+        _, _, teacher_opp = load_teacher(cfg["teacher"])
+        cfg["opp"] = cfg.get("opp") or teacher_opp or "static"
+        from .agents import opponent_id
+
+        opponent_id(cfg["opp"])
+    except Exception as e:
+        for d in (run_dir, run_dir.parent):
+            if d.is_dir() and not any(d.iterdir()) and d.resolve() != Path.cwd().resolve():
+                d.rmdir()
+        print(f"pomrl.distill: error: {' '.join(str(e).split())}", file=sys.stderr)
+        sys.exit(2)
+    cmd = shlex.join(["python", "-m", "pomrl.distill", *HydraConfig.get().overrides.task])
+    header = f"# pomrl.distill config (resolved); command: {cmd}\n"
+    (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(cfg))
+    from .train import _Tee
+
+    with open(run_dir / "distill.log", "a") as f:
+        stream = _Tee(sys.stderr, f)
+        print(f"pomrl.distill: teacher {cfg['teacher']} vs {cfg['opp']}; run dir {run_dir}", file=stream, flush=True)
+        run_distillation(cfg, run_dir, stream)
+
+
+def main() -> None:
+    """Command-line entry: the group-choice check, then Hydra."""
+    try:
+        check_group_choices(sys.argv[1:], "distill")
+    except ConfigError as e:
+        print(f"pomrl.distill: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    hydra_main()
+
+
+if __name__ == "__main__":
+    main()
