@@ -18,7 +18,7 @@ from pomrl.a3c.shared import SharedAdam
 from pomrl.checkpoint import FINAL, load_checkpoint, load_policy, save_checkpoint
 from pomrl.config import CONF_DIR
 from pomrl.models import make_actor_critic
-from pomrl.ship import HEADER, main, ship
+from pomrl.ship import HEADERS, main, ship
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,7 +46,7 @@ def run_dir(tmp_path):
     opt = SharedAdam(model.share_memory().parameters())
     save_checkpoint(run / FINAL, {"model": model.state_dict(), "optimizer": opt.state_dict(), "counters": counters,
                                   "config": cfg})  # fmt: skip
-    (run / "config.yaml").write_text(HEADER + "pomrl/train.py k=0 opp=simple\nk: 0\n")
+    (run / "config.yaml").write_text(HEADERS[0] + "pomrl/train.py k=0 opp=simple\nk: 0\n")
     out = CSVWriter(run / "metrics.csv")
     out.write({"frames": 1000, "fps": 50.0, "train/reward_mean": -0.5})
     out.write({"frames": 1234, "eval/greedy_reward_mean": -1.0})  # an evaluation row: not the last training row

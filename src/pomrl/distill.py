@@ -286,6 +286,7 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] 
     optimizer = torch.optim.Adam(student.parameters(), lr=float(cfg["lr"]))
     games = DaggerGames(cfg, cfg["opp"], k, capacity=int(cfg["rounds"]) * int(cfg["states_per_round"]))
     updates = 0
+    counters = {"frames": 0, "updates": 0, "wall_s": 0.0, "rounds": 0}
     with open(run_dir / "metrics.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=METRICS)
         writer.writeheader()
@@ -325,7 +326,7 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] 
         row = {"round": "eval", "wall_s": round(time.monotonic() - t0, 1), "frames": games.frames}
         row.update(states=games.size, updates=updates, eval_reward=first["mean_reward"])
         writer.writerow({**row, "eval_suicide": first["suicides"] / first["games"]})
-    entry["wall_s"] = round(time.monotonic() - t0, 1)
+    entry.update(frames=games.frames, updates=updates, wall_s=round(time.monotonic() - t0, 1))
     (run_dir / "eval.json").write_text(json.dumps(entry, indent=1))
     for m in entry["modes"][1:]:
         print(last_line(entry[m], f"eval ({m})"), file=log, flush=True)

@@ -30,7 +30,8 @@ from typing import Any
 
 SHIPPED_NAMES = ("pi_a3c_static", "pi_a3c_simple", "a3c_static", "a3c_simple")
 NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-HEADER = "# pomrl.train config (resolved); command: "
+#: the first line of a run's config.yaml: a training run's, or a distillation's (``python -m pomrl.distill``)
+HEADERS = ("# pomrl.train config (resolved); command: ", "# pomrl.distill config (resolved); command: ")
 
 
 def train_command(run_dir: Path) -> str | None:
@@ -39,7 +40,10 @@ def train_command(run_dir: Path) -> str | None:
         first = (run_dir / "config.yaml").read_text().splitlines()[0]
     except (OSError, IndexError):
         return None
-    return first[len(HEADER) :] if first.startswith(HEADER) else None
+    for header in HEADERS:
+        if first.startswith(header):
+            return first[len(header) :]
+    return None
 
 
 def last_training_row(run_dir: Path) -> dict[str, float] | None:
@@ -75,7 +79,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
     file without ``force``."""
     from .a3c.checkpoint_agent import eval_command
     from .a3c.runner import run_evaluation
-    from .checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
+    from .checkpoint import KINDS, find_checkpoint, load_checkpoint, save_checkpoint
 
     run_dir, out = Path(run_dir), Path(out)
     if not NAME_RE.fullmatch(name):
@@ -83,7 +87,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
     if not run_dir.is_dir():
         raise ValueError(f"run {run_dir}: no such run directory")
     src = find_checkpoint(run_dir)
-    data = load_checkpoint(src)
+    data = load_checkpoint(src, kinds=tuple(KINDS))  # a training run's checkpoint, or a distilled student
     pt, card_path = out / f"{name}.pt", out / f"{name}.json"
     if not force and (pt.exists() or card_path.exists()):
         raise ValueError(f"{pt} or {card_path} exists already (pass --force to replace them)")

@@ -169,6 +169,11 @@ def test_a_tiny_distillation_writes_its_run_and_evaluate_replays_its_games(tmp_p
     assert out.returncode == 0, out.stderr
     s = entry["sample"]
     assert f"W/L/T = {s['W']}/{s['L']}/{s['T']}" in out.stdout.strip().splitlines()[-1]
+    from pomrl.ship import ship
+
+    card = json.loads(ship(run, "student", out=tmp_path / "models", log=lambda _: None).read_text())
+    assert card["train_command"].startswith("python -m pomrl.distill teacher=")
+    assert card["eval"]["played_by"] == "the training run (eval.json)"  # eval.json is of final.pt's weights
 
 
 @pytest.mark.parametrize(

@@ -27,6 +27,7 @@ from torchrl.modules import ActorValueOperator
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import TD1Estimator
 
+from ..models.actor_critic import learned_safe_mask
 from .imitation import PlannerImitationLoss, check_imitation_target
 
 #: the loss options (pomrl/conf/algo/pi_a3c.yaml) and the paper's values
@@ -201,7 +202,7 @@ def safety_net_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Ten
     weight = torch.where(safe, 1.0, losses.safety_net_unsafe_weight).to(logits.dtype)
     bce = torch.nn.functional.binary_cross_entropy_with_logits(logits, safe.to(logits.dtype), weight=weight)
     with torch.no_grad():
-        called_safe = torch.sigmoid(logits) >= losses.safety_threshold
+        called_safe = learned_safe_mask(logits, losses.safety_threshold)  # the learned filter's own rule
         unsafe = ~safe
         miss = (called_safe & unsafe).sum() / unsafe.sum().clamp_min(1)
         block = (~called_safe & safe).sum() / safe.sum().clamp_min(1)
