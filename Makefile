@@ -19,6 +19,7 @@ RESUME ?=
 CKPT ?=
 GIF ?=
 NAME ?=
+TEACHER ?=
 ARGS ?=
 OVR = $(if $(opp),opp=$(opp)) $(if $(k),k=$(k)) $(if $(rollouts),rollouts=$(rollouts)) $(if $(seed),seed=$(seed))
 
@@ -61,6 +62,11 @@ train: $(STAMP) ## train the recipe (variant=fast_static, 15 min): make train [o
 distill: $(STAMP) ## teach a filtered policy to act without the filter: make distill TEACHER=runs/<run> [ARGS="time_limit_s=2700"]
 	$(PY) -m pomrl.distill teacher=$(TEACHER) $(ARGS)
 
+UNFILTERED = runs/unfiltered_static_s$(or $(seed),0)
+unfiltered: $(STAMP) ## an agent that beats Static with no filter, ~45 min: filtered A3C (10 min), then 30 min of make distill
+	$(PY) -m pomrl.train variant=fast_static time_limit_s=600 $(OVR) hydra.run.dir=$(UNFILTERED)/teacher
+	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) time_limit_s=1800 hydra.run.dir=$(UNFILTERED)/student $(ARGS)
+
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
 
@@ -83,4 +89,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train distill evaluate sweep plot ship play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train distill unfiltered evaluate sweep plot ship play clean clean-numba

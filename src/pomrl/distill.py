@@ -18,7 +18,8 @@ logits on those actions are untrained. The student is the same network without t
 
 The game reward is not used here: the teacher learned from it (with the filter), the student learns from the
 teacher and the filter's labels, and at the end **acts with no filter** (its checkpoint says
-``model.action_filter: none``). The run directory holds ``config.yaml``, ``metrics.csv`` (one row per round),
+``model.action_filter: none``). The run directory holds ``config.yaml``, ``metrics.csv`` (one row per round, and
+the final evaluation's row with an empty ``round``),
 ``distill.log``, ``last.pt`` (every round) and ``final.pt`` (shipped-model format), and ``eval.json`` (the same
 protocol as training's: ``eval_games`` games against the opponent, ``eval_seed``, each of ``eval_modes``), whose
 last line is the ``eval:`` contract line; ``python -m pomrl.evaluate agent=checkpoint ckpt=RUN_DIR opp=...`` plays
@@ -175,9 +176,10 @@ class DaggerGames:
             return self.out.obs
         return np.concatenate([self.out.obs, danger_planes(self.out.state, self.k)], axis=1)
 
-    def collect(self, n, teacher, student, student_share, keep_quiet, rng) -> dict[str, float]:
-        """Play until ``n`` more states are kept (or the buffer is full); returns the finished games' mean reward
-        and suicide rate among those the student played (NaN when it played none)."""
+    def collect(self, n, teacher, student, student_share, keep_quiet, rng, deadline=float("inf")) -> dict[str, float]:
+        """Play until ``n`` more states are kept (or the buffer is full, or the monotonic clock passes
+        ``deadline``); returns the finished games' mean reward and suicide rate among those the student played
+        (NaN when it played none)."""
         from .envs.games import reset_games, step_games
         from .features.planes import NUM_PLANES
 
@@ -185,7 +187,7 @@ class DaggerGames:
         by_student = rng.random(B) < student_share
         rewards, suicides = [], []
         stop = min(self.size + n, self.obs.shape[0])
-        while self.size < stop:
+        while self.size < stop and time.monotonic() < deadline:
             obs = self.observation()
             safe = self.out.safe_mask.copy()
             with torch.no_grad():
@@ -295,7 +297,11 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] 
                 break
             share = 0.0 if r == 0 else float(cfg["student_share"])
             row: dict[str, Any] = {"round": r, "student_share": share}
-            row.update(games.collect(int(cfg["states_per_round"]), teacher, student, share, cfg["keep_quiet"], rng))
+            row.update(
+                games.collect(int(cfg["states_per_round"]), teacher, student, share, cfg["keep_quiet"], rng, deadline)
+            )
+            if time.monotonic() > deadline:  # the time ran out while collecting: this round does not train
+                break
             row.update(train_round(student, optimizer, games, cfg, deadline, gen))
             updates += row["updates"]
             row.update(updates=updates, frames=games.frames, states=games.size, wall_s=round(time.monotonic() - t0, 1))
@@ -323,10 +329,10 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] 
         modes = list(cfg["eval_modes"])
         entry = evaluate_student(student, model_cfg, cfg, cfg["opp"], modes, cfg["eval_games"], run_dir)
         first = entry[entry["modes"][0]]
-        row = {"round": "eval", "wall_s": round(time.monotonic() - t0, 1), "frames": games.frames}
+        row = {"round": "", "wall_s": round(time.monotonic() - t0, 1), "frames": counters["frames"]}
         row.update(states=games.size, updates=updates, eval_reward=first["mean_reward"])
         writer.writerow({**row, "eval_suicide": first["suicides"] / first["games"]})
-    entry.update(frames=games.frames, updates=updates, wall_s=round(time.monotonic() - t0, 1))
+    entry.update(frames=counters["frames"], updates=updates, wall_s=round(time.monotonic() - t0, 1))
     (run_dir / "eval.json").write_text(json.dumps(entry, indent=1))
     for m in entry["modes"][1:]:
         print(last_line(entry[m], f"eval ({m})"), file=log, flush=True)

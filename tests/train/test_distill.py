@@ -155,7 +155,7 @@ def test_a_tiny_distillation_writes_its_run_and_evaluate_replays_its_games(tmp_p
     assert p.returncode == 0, p.stderr
     assert p.stderr.strip().splitlines()[-1].startswith("eval: W/L/T = ")
     rows = (run / "metrics.csv").read_text().splitlines()
-    assert rows[0].startswith("round,wall_s,frames,states") and len(rows) == 4 and rows[-1].startswith("eval,")
+    assert rows[0].startswith("round,wall_s,frames,states") and len(rows) == 4 and rows[-1].startswith(",")
     entry = json.loads((run / "eval.json").read_text())
     assert entry["modes"] == ["sample", "greedy"] and entry["action_filter"] == "none"
     data = load_checkpoint(run / "final.pt", kinds=("model",))

@@ -17,7 +17,7 @@ keep_quiet: 0.25          # share of the quiet states (every action safe) that a
 steps_per_round: 1500     # optimiser steps per round, on minibatches drawn uniformly from everything collected
 batch_size: 512           # states per optimiser step
 lr: 1.0e-3                # Adam learning rate of the student
-margin: 6.0               # hinge target: every unsafe logit below logsumexp(safe logits) - margin (0 = imitation only)
+margin: 10.0              # hinge target: every unsafe logit below logsumexp(safe logits) - margin (0 = imitation only)
 num_envs: 256             # games played at once while collecting
 time_limit_s: 0           # stop after this wall time in seconds (the current round ends early), 0 = no limit
 model:
