@@ -59,13 +59,13 @@ conformance: $(STAMP) ## replay the bundled reference traces through the simulat
 train: $(STAMP) ## train the recipe (variant=fast_static, 15 min): make train [opp=simple k=1 seed=1 variant=paper_pi_a3c_r75 ARGS="..."]
 	$(PY) -m pomrl.train variant=$(variant) $(OVR) $(ARGS)
 
-distill: $(STAMP) ## teach a filtered policy to act without the filter: make distill TEACHER=runs/<run> [ARGS="time_limit_s=2700"]
+distill: $(STAMP) ## teach a filtered policy to act without the filter: make distill TEACHER=runs/<run> [ARGS="time_limit_s=1800 seed=1"]
 	$(PY) -m pomrl.distill teacher=$(TEACHER) $(ARGS)
 
 UNFILTERED = runs/unfiltered_static_s$(or $(seed),0)
-unfiltered: $(STAMP) ## an agent that beats Static with no filter, ~45 min: filtered A3C (10 min), then 30 min of make distill
+unfiltered: $(STAMP) ## an agent that acts with no filter vs Static, ~32 min: filtered A3C (10 min), then 20 min of make distill
 	$(PY) -m pomrl.train variant=fast_static time_limit_s=600 $(OVR) hydra.run.dir=$(UNFILTERED)/teacher
-	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) time_limit_s=1800 hydra.run.dir=$(UNFILTERED)/student $(ARGS)
+	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) hydra.run.dir=$(UNFILTERED)/student $(ARGS)
 
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)

@@ -10,7 +10,7 @@ defaults:
 teacher: null             # the teacher: a run directory or checkpoint (train or shipped model); required
 opp: null                 # the opponent of the collected and the evaluation games: null = the teacher's own opponent
 seed: 0                   # the student's initialisation of new weights, the minibatches and every game stream
-rounds: 8                 # DAgger rounds: collect states, then train on everything collected so far
+rounds: 10                # DAgger rounds: collect states, then train on everything collected so far
 states_per_round: 100000  # states kept per round (round 0: the teacher plays; later rounds: the student)
 student_share: 1.0        # rounds >= 1: the share of games the student plays (the rest: the teacher); 1 = DAgger
 keep_quiet: 0.25          # share of the quiet states (every action safe) that are kept; states with an unsafe action always are
@@ -19,7 +19,7 @@ batch_size: 512           # states per optimiser step
 lr: 1.0e-3                # Adam learning rate of the student
 margin: 10.0              # hinge target: every unsafe logit below logsumexp(safe logits) - margin (0 = imitation only)
 num_envs: 256             # games played at once while collecting
-time_limit_s: 0           # stop after this wall time in seconds (the current round ends early), 0 = no limit
+time_limit_s: 1200        # stop after this wall time in seconds (20 min, as measured; the current round ends early), 0 = no limit
 model:
   danger_planes: 10       # the student's extra input planes (pomrl.features.danger); 0 = the teacher's 28 planes
 eval_games: 200           # games of the final evaluation (eval.json), vs the opponent, in the env mode; 0 = none
