@@ -358,9 +358,9 @@ def hydra_main(dcfg: DictConfig) -> None:
 
         opponent_id(cfg["opp"])
     except Exception as e:
-        for d in (run_dir, run_dir.parent):
-            if d.is_dir() and not any(d.iterdir()) and d.resolve() != Path.cwd().resolve():
-                d.rmdir()
+        from .train import _remove_if_empty
+
+        _remove_if_empty(run_dir)  # undo Hydra's early mkdir: a bad config writes nothing
         print(f"pomrl.distill: error: {' '.join(str(e).split())}", file=sys.stderr)
         sys.exit(2)
     cmd = shlex.join(["python", "-m", "pomrl.distill", *HydraConfig.get().overrides.task])
