@@ -31,19 +31,20 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from ..checkpoint import FINAL, LAST, save_checkpoint
 from ..models import make_actor_critic
 from .demo_replay import make_demo_replay
 from .factories import make_demonstrator, make_worker_env
 from .metrics import CSVWriter, Metrics, adam_step_sizes, layer_parameters, metric_columns
-from .shared import SharedAdam, make_counters
+from .shared import SharedAdam, SharedCounters, make_counters
 from .worker import WorkerSpec, run_worker, worker_stream_seeds
 
 METRICS_FILE = "metrics.csv"
@@ -168,15 +169,35 @@ def run_training(
     stream = stream if stream is not None else sys.stderr
     run_dir = Path(run_dir)
     torch.set_num_threads(1)
-    algo = cfg["algo"]
-    workers, k = int(cfg["workers"]), int(cfg["k"])
+    model, optimizer, start = _make_model(cfg, resume_ckpt)
+    segment = int(start["segment"]) + 1  # this run is the checkpoint's next segment (0 for a fresh run)
+    pool = _make_pool(cfg, start, segment, env_factory, demo_factory)
+    sinks = _make_sinks(cfg, run_dir, model, start)
+    wall = _WallClock(float(start["wall_s"]))
+    bar = _make_bar(cfg, stream, int(start["frames"]))
+    run = _Run(cfg, run_dir, stream, model, optimizer, pool, sinks, wall, bar, segment, start)
 
+    signals = _Signals()
+    signals.install()
+    run.start_workers()
+    try:
+        run.watch(signals)
+    finally:
+        run.stop_workers(signals)
+    return run.finish()
+
+
+def _make_model(cfg: dict[str, Any], resume_ckpt: dict[str, Any] | None) -> tuple[nn.Module, SharedAdam, dict]:
+    """The shared model and its shared Adam, restored from ``resume_ckpt`` (weights, optimiser state, the parent's
+    torch RNG state) when given, and the counters the run starts from (zeros, or the checkpoint's)."""
+    algo = cfg["algo"]
+    # the config's sizes, as checkpoint loading builds it (the parent builds no env: an env factory that fails
+    # fails in a worker, with its traceback); each worker sizes its copy from its env's specs and checks it
     model = make_actor_critic(cfg["model"])
     start = {"frames": 0, "episodes": 0, "updates": 0, "wall_s": 0.0, "segment": -1, "metrics": {}}
     if resume_ckpt is not None:
         model.load_state_dict(resume_ckpt["model"])
         start.update(resume_ckpt["counters"])
-    segment = int(start["segment"]) + 1
     model.share_memory()
     optimizer = SharedAdam(
         model.parameters(), lr=float(algo["lr"]), eps=float(algo["adam_eps"]), weight_decay=float(algo["weight_decay"])
@@ -185,13 +206,34 @@ def run_training(
         optimizer.load_state_dict(resume_ckpt["optimizer"])
         if "rng" in resume_ckpt and "torch" in resume_ckpt["rng"]:
             torch.set_rng_state(resume_ckpt["rng"]["torch"])
+    return model, optimizer, start
 
+
+@dataclass
+class _Pool:
+    """The workers' shared objects and specs; ``procs`` once :func:`_start_workers` started them."""
+
+    ctx: Any
+    specs: list[WorkerSpec]
+    counters: SharedCounters
+    queue: Any
+    lock: Any
+    procs: list = field(default_factory=list)
+
+
+def _make_pool(
+    cfg: dict[str, Any], start: dict[str, Any], segment: int, env_factory: Callable, demo_factory: Callable
+) -> _Pool:
+    """The shared counters (from ``start``), message queue, optional update lock, demonstration replay and one
+    :class:`WorkerSpec` per worker (seeds of ``segment``, :func:`worker_seeds`); refuses an ``eval_seed`` that is
+    one of the workers' stream seeds (the evaluation boards must be unseen)."""
+    workers, k = int(cfg["workers"]), int(cfg["k"])
     ctx = mp_context(cfg.get("start_method", "spawn"))
     counters = make_counters(
         ctx, int(start["frames"]), int(start["episodes"]), int(start["updates"]), int(start.get("demo_updates", 0))
     )
     msgs = ctx.Queue()
-    lock = ctx.Lock() if algo.get("lock_updates") else None
+    lock = ctx.Lock() if cfg["algo"].get("lock_updates") else None
     seeds = worker_seeds(int(cfg["seed"]), segment, workers)
     replay = make_demo_replay(cfg)  # algo.demo_replay > 0: shared memory, allocated before the workers start
     specs = [
@@ -206,113 +248,286 @@ def run_training(
         )
         for r in range(workers)
     ]
-    eval_games = int(cfg.get("eval_games") or 0)
     eval_seed = int(cfg.get("eval_seed") or 0)
-    if eval_games and any(int(s) == eval_seed for w in seeds for s in worker_stream_seeds(w)):  # unseen boards
+    if int(cfg.get("eval_games") or 0) and any(int(s) == eval_seed for w in seeds for s in worker_stream_seeds(w)):
         raise ValueError(f"eval_seed={eval_seed} is one of this segment's worker stream seeds; pick another")
+    return _Pool(ctx, specs, counters, msgs, lock)
+
+
+@dataclass
+class _Sinks:
+    """Where the run's rows go: the rolling :class:`Metrics`, ``metrics.csv`` and (``logger=tensorboard``) the
+    TensorBoard logger; ``layers``: the model's layers whose Adam step sizes the rows carry."""
+
+    layers: dict[str, list]
+    metrics: Metrics
+    csv: CSVWriter
+    tb: Any | None
+
+
+def _make_sinks(cfg: dict[str, Any], run_dir: Path, model: nn.Module, start: dict[str, Any]) -> _Sinks:
+    """The metrics (their rolling windows restored from ``start``), ``metrics.csv`` and the optional TensorBoard
+    logger of ``run_dir``."""
     layers = layer_parameters(model)
     columns = metric_columns(layers)
     metrics = Metrics(int(cfg["stats_window"]), columns)
     metrics.load_state(start.get("metrics", {}))
     csv_out = CSVWriter(run_dir / METRICS_FILE, columns)
-
     tb = None
     if cfg["logger"]["backend"] == "tensorboard":
         from torchrl.record.loggers.tensorboard import TensorboardLogger
 
         tb = TensorboardLogger(exp_name="tb", log_dir=str(run_dir))
+    return _Sinks(layers, metrics, csv_out, tb)
+
+
+class _WallClock:
+    """The run's wall seconds: ``offset`` (the earlier segments' total) plus the time since it was made."""
+
+    def __init__(self, offset: float) -> None:
+        self.offset = offset
+        self.t0 = time.monotonic()
+
+    def __call__(self) -> float:
+        return self.offset + time.monotonic() - self.t0
+
+
+def _make_bar(cfg: dict[str, Any], stream, initial_frames: int):
+    """The tqdm progress bar (``progress``: auto = when ``stream`` is a terminal), or None."""
+    use_bar = cfg.get("progress", "auto")
+    use_bar = bool(stream.isatty()) if use_bar == "auto" else bool(use_bar)
+    if not use_bar:
+        return None
+    from tqdm import tqdm
 
     total_frames = int(cfg["total_frames"])
-    time_limit = float(cfg["time_limit_s"])
-    wall0 = float(start["wall_s"])
-    t0 = time.monotonic()
+    return tqdm(
+        total=total_frames or None,
+        initial=initial_frames,
+        unit="frame",
+        unit_scale=True,
+        file=getattr(stream, "console", stream),  # the bar on the terminal only, not in train.log
+        dynamic_ncols=True,
+    )
 
-    def wall() -> float:
-        return wall0 + time.monotonic() - t0
 
-    def payload() -> dict[str, Any]:
+class _Run:
+    """The parent's state while the workers run: the shared model and optimiser, the worker pool, the sinks, the
+    clock; the steps of :func:`run_training` (start, watch, stop the workers, finish) are its methods."""
+
+    def __init__(
+        self,
+        cfg: dict[str, Any],
+        run_dir: Path,
+        stream,
+        model: nn.Module,
+        optimizer: SharedAdam,
+        pool: _Pool,
+        sinks: _Sinks,
+        wall: _WallClock,
+        bar,
+        segment: int,
+        start: dict[str, Any],
+    ) -> None:
+        self.cfg, self.run_dir, self.stream = cfg, run_dir, stream
+        self.model, self.optimizer, self.pool, self.sinks = model, optimizer, pool, sinks
+        self.counters = pool.counters
+        self.wall, self.bar, self.segment = wall, bar, segment
+        self.total_frames = int(cfg["total_frames"])
+        self.time_limit = float(cfg["time_limit_s"])
+        self.eval_games = int(cfg.get("eval_games") or 0)
+        self.start_frames = int(start["frames"])
+        self.history = _read_eval_history(run_dir / EVAL_FILE)  # a resumed run's earlier evaluations
+        self.status = "finished"
+        self.error: str | None = None
+        self.ready = 0  # workers that reported ready
+        self.last = {"t": time.monotonic(), "frames": self.start_frames}  # the previous metrics row's time and frames
+        self.last_row: dict[str, float] | None = None
+
+    # ---- the steps of run_training ----
+    def start_workers(self) -> None:
+        """Start the worker processes and announce the run."""
+        p, cfg = self.pool, self.cfg
+        p.procs = _start_workers(p.ctx, p.specs, self.model, self.optimizer, p.counters, p.queue, p.lock)
+        print(
+            f"pomrl.train: {len(p.specs)} workers ({int(cfg['k'])} demonstrators), {cfg['env']['num_envs']} games "
+            f"each, opp={cfg['opp']['name']} -> {self.run_dir}",
+            file=self.stream,
+            flush=True,
+        )
+        self.last = {"t": time.monotonic(), "frames": self.start_frames}
+
+    def watch(self, signals: _Signals) -> None:
+        """The main loop: drain the workers' messages until a stop condition (:meth:`_stop_status`); on the way,
+        raise the stop flag once the frame budget is spent, and write the metrics rows, ``last.pt`` and the periodic
+        evaluations on their schedules."""
+        cfg = self.cfg
+        log_every, ckpt_every = float(cfg["log_every_s"]), float(cfg["checkpoint_every_s"])
+        eval_every = float(cfg.get("eval_every_s") or 0)
+        next_eval = time.monotonic() + eval_every
+        next_log = time.monotonic() + log_every
+        next_ckpt = time.monotonic() + ckpt_every
+        while True:
+            self.drain(0.2)
+            status = self._stop_status(signals)
+            if status is not None:
+                self.status = status
+                return
+            if self.total_frames > 0 and self.counters.frames.value >= self.total_frames:
+                self.counters.stop.set()  # the budget is spent: workers stop at their next check
+            now = time.monotonic()
+            if now >= next_log:
+                self.last_row = self.log_row() or self.last_row
+                next_log = now + log_every
+            elif self.bar is not None:
+                self.bar.update(self.counters.frames.value - self.bar.n)
+            if now >= next_ckpt:
+                save_checkpoint(self.run_dir / LAST, self.payload())
+                next_ckpt = now + ckpt_every
+            if self.eval_games and eval_every > 0 and now >= next_eval:
+                entry = self.evaluate_now(lambda: signals.count > 0, final=False)  # the workers keep running
+                if entry is not None:
+                    print(f"[{entry['wall_s']:.0f}s] {eval_summary_line(entry)}", file=self.stream, flush=True)
+                next_eval = time.monotonic() + eval_every
+
+    def stop_workers(self, signals: _Signals) -> None:
+        """Raise the stop flag and join the workers (draining their messages) for up to :data:`JOIN_TIMEOUT_S`
+        (a second signal cuts it short), then terminate / kill any left; restore the signal handlers."""
+        procs = self.pool.procs
+        self.counters.stop.set()
+        deadline = time.monotonic() + JOIN_TIMEOUT_S
+        seen = signals.count
+        while any(p.is_alive() for p in procs) and time.monotonic() < deadline and signals.count <= max(seen, 1):
+            self.drain(0.1)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(5.0)
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        self.drain(0.01)
+        signals.restore()
+        if self.bar is not None:
+            self.bar.update(self.counters.frames.value - self.bar.n)
+            self.bar.close()
+
+    def finish(self) -> RunResult:
+        """The last metrics row, ``last.pt``; unless a worker failed, ``final.pt`` and the end-of-run evaluation;
+        close the sinks, report how the run stopped."""
+        counters, stream, run_dir = self.counters, self.stream, self.run_dir
+        if self.last_row is None or counters.frames.value != self.last["frames"]:
+            self.last_row = self.log_row(force=self.last_row is None)
+        save_checkpoint(run_dir / LAST, self.payload())
+        evaluation, eval_lines = None, None
+        if self.status != "failed":
+            save_checkpoint(run_dir / FINAL, self.payload())
+            if self.eval_games:
+                evaluation, eval_lines = _final_evaluation(self.evaluate_now, stream)
+        self.sinks.csv.close()
+        if self.sinks.tb is not None:
+            self.sinks.tb.experiment.flush()
+        if self.error is not None:
+            print(self.error.rstrip(), file=stream, flush=True)
+            print("pomrl.train: stopped, a worker failed (traceback above); last.pt written", file=stream, flush=True)
+        elif self.status == "interrupted":
+            print(f"pomrl.train: interrupted; checkpoint written to {run_dir / LAST}", file=stream, flush=True)
+        self.pool.queue.close()
+        return RunResult(
+            status=self.status,
+            frames=counters.frames.value,
+            episodes=counters.episodes.value,
+            updates=counters.updates.value,
+            wall_s=self.wall(),
+            run_dir=run_dir,
+            error=self.error,
+            last_row=self.last_row,
+            evaluation=evaluation,
+            eval_lines=eval_lines,
+        )
+
+    # ---- what the steps do ----
+    def _stop_status(self, signals: _Signals) -> str | None:
+        """How the run ends now (failed | interrupted | finished), or None while it goes on: a worker's error, a
+        signal, the time limit, a worker dead without a word (its exit code), or every worker done."""
+        if self.error is not None:
+            return "failed"
+        if signals.count:
+            return "interrupted"
+        if self.time_limit > 0 and self.wall() >= self.time_limit:
+            return "finished"
+        codes = [p.exitcode for p in self.pool.procs]
+        dead = [(r, c) for r, c in enumerate(codes) if c not in (None, 0)]
+        if dead:
+            self.drain(1.0)  # the worker's own traceback, if it managed to send it
+            r, c = dead[0]
+            self.error = self.error or f"worker {r} died with exit code {c} (no traceback: killed by a signal?)"
+            return "failed"
+        if all(c == 0 for c in codes):
+            return "finished"
+        return None
+
+    def handle(self, msg) -> None:
+        """One worker message: ready, an update (episode records and loss terms), or an error (the first kept)."""
+        kind, rank, body = msg
+        if kind == "ready":
+            self.ready += 1
+        elif kind == "update":
+            is_demo, frames, logs, records = body
+            self.sinks.metrics.add_update(is_demo, frames, logs, records, rank)
+        elif kind == "error" and self.error is None:
+            self.error = f"worker {rank} failed:\n{body}"
+
+    def drain(self, timeout: float) -> None:
+        """Handle the queued messages, waiting up to ``timeout`` for the first."""
+        msgs = self.pool.queue
+        try:
+            self.handle(msgs.get(timeout=timeout))
+            while True:
+                self.handle(msgs.get_nowait())
+        except queue_mod.Empty:
+            pass
+
+    def payload(self) -> dict[str, Any]:
+        """The checkpoint of the run as it stands (``last.pt`` / ``final.pt``)."""
+        counters, cfg = self.counters, self.cfg
         return {
-            "model": model.state_dict(),
-            "optimizer": optimizer.state_dict(),
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
             "counters": {
                 "frames": counters.frames.value,
                 "episodes": counters.episodes.value,
                 "updates": counters.updates.value,
                 "demo_updates": counters.demo_updates.value,
-                "wall_s": wall(),
-                "segment": segment,
-                "metrics": metrics.state(),
+                "wall_s": self.wall(),
+                "segment": self.segment,
+                "metrics": self.sinks.metrics.state(),
             },
             "config": cfg,
-            "rng": {"torch": torch.get_rng_state(), "seed": int(cfg["seed"]), "segment": segment},
+            "rng": {"torch": torch.get_rng_state(), "seed": int(cfg["seed"]), "segment": self.segment},
             "kind": "train",
         }
 
-    bar = None
-    use_bar = cfg.get("progress", "auto")
-    use_bar = bool(stream.isatty()) if use_bar == "auto" else bool(use_bar)
-    if use_bar:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=total_frames or None,
-            initial=int(start["frames"]),
-            unit="frame",
-            unit_scale=True,
-            file=getattr(stream, "console", stream),  # the bar on the terminal only, not in train.log
-            dynamic_ncols=True,
-        )
-
-    error: str | None = None
-    signals = _Signals()
-    signals.install()
-    procs = _start_workers(ctx, specs, model, optimizer, counters, msgs, lock)
-    print(
-        f"pomrl.train: {workers} workers ({k} demonstrators), {cfg['env']['num_envs']} games each, "
-        f"opp={cfg['opp']['name']} -> {run_dir}",
-        file=stream,
-        flush=True,
-    )
-
-    ready = 0
-
-    def handle(msg) -> None:
-        nonlocal error, ready
-        kind, rank, body = msg
-        if kind == "ready":
-            ready += 1
-        elif kind == "update":
-            is_demo, frames, logs, records = body
-            metrics.add_update(is_demo, frames, logs, records, rank)
-        elif kind == "error" and error is None:
-            error = f"worker {rank} failed:\n{body}"
-
-    def drain(timeout: float) -> None:
-        try:
-            handle(msgs.get(timeout=timeout))
-            while True:
-                handle(msgs.get_nowait())
-        except queue_mod.Empty:
-            pass
-
-    last = {"t": time.monotonic(), "frames": int(start["frames"])}
-    last_row: dict[str, float] | None = None
-
-    def log_row(force: bool = False) -> dict[str, float] | None:
+    def log_row(self, force: bool = False) -> dict[str, float] | None:
         """Write a metrics row (skipped while no new frames came in, e.g. during start-up) and report."""
+        counters, stream, bar = self.counters, self.stream, self.bar
         now, frames = time.monotonic(), counters.frames.value
-        if frames == last["frames"] and not force:
+        if frames == self.last["frames"] and not force:
             if bar is None:
+                workers, procs = len(self.pool.specs), self.pool.procs
                 alive = sum(p.is_alive() for p in procs)
-                what = f"{ready}/{workers} ready" if ready < workers else f"{alive} still running"
-                print(f"[{wall():.0f}s] no new frames ({what})", file=stream, flush=True)
+                what = f"{self.ready}/{workers} ready" if self.ready < workers else f"{alive} still running"
+                print(f"[{self.wall():.0f}s] no new frames ({what})", file=stream, flush=True)
             return None
-        fps = (frames - last["frames"]) / max(now - last["t"], 1e-9)
-        last.update(t=now, frames=frames)
-        adam = adam_step_sizes(optimizer, layers)
-        row = metrics.row(frames, counters.episodes.value, counters.updates.value, wall(), round(fps, 1), adam)
-        csv_out.write(row)
-        log_tb(row)
+        fps = (frames - self.last["frames"]) / max(now - self.last["t"], 1e-9)
+        self.last.update(t=now, frames=frames)
+        adam = adam_step_sizes(self.optimizer, self.sinks.layers)
+        row = self.sinks.metrics.row(
+            frames, counters.episodes.value, counters.updates.value, self.wall(), round(fps, 1), adam
+        )
+        self.sinks.csv.write(row)
+        self.log_tb(row)
         if bar is not None:
             bar.update(frames - bar.n)
             bar.set_postfix_str(
@@ -324,125 +539,33 @@ def run_training(
             print(status_line(row), file=stream, flush=True)
         return row
 
-    def log_tb(row: dict[str, float]) -> None:
-        if tb is not None:
+    def log_tb(self, row: dict[str, float]) -> None:
+        """The row's numeric entries as TensorBoard scalars at its frame count (with ``logger=tensorboard``)."""
+        if self.sinks.tb is not None:
             for key, v in row.items():
                 if key != "frames" and not (isinstance(v, float) and math.isnan(v)):
-                    tb.log_scalar(key, v, step=int(row["frames"]))
+                    self.sinks.tb.log_scalar(key, v, step=int(row["frames"]))
 
-    history = _read_eval_history(run_dir / EVAL_FILE)
-
-    def evaluate_now(stop: Callable[[], bool], final: bool) -> dict[str, Any] | None:
+    def evaluate_now(self, stop: Callable[[], bool], final: bool) -> dict[str, Any] | None:
         """Evaluate the current weights (see the module docstring); write the eval row and eval.json."""
+        counters = self.counters
         at = {
             "frames": counters.frames.value,
             "episodes": counters.episodes.value,
             "updates": counters.updates.value,
-            "wall_s": round(wall(), 3),
+            "wall_s": round(self.wall(), 3),
         }
-        weights = {k: v.detach().clone() for k, v in model.state_dict().items()}
-        entry = run_evaluation(cfg, weights, stop, run_dir if final else None)
+        weights = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        entry = run_evaluation(self.cfg, weights, stop, self.run_dir if final else None)
         if entry is None:
             return None
         entry = {**at, **entry}
-        history.append(entry)
-        _write_json(run_dir / EVAL_FILE, {**entry, "history": history})
-        row = metrics.eval_row(at, {m: entry[m] for m in entry["modes"]})
-        csv_out.write(row)
-        log_tb(row)
+        self.history.append(entry)
+        _write_json(self.run_dir / EVAL_FILE, {**entry, "history": self.history})
+        row = self.sinks.metrics.eval_row(at, {m: entry[m] for m in entry["modes"]})
+        self.sinks.csv.write(row)
+        self.log_tb(row)
         return entry
-
-    eval_every = float(cfg.get("eval_every_s") or 0)
-    next_eval = time.monotonic() + eval_every
-    status = "finished"
-    next_log = time.monotonic() + float(cfg["log_every_s"])
-    next_ckpt = time.monotonic() + float(cfg["checkpoint_every_s"])
-    try:
-        while True:
-            drain(0.2)
-            if error is not None:
-                status = "failed"
-                break
-            if signals.count:
-                status = "interrupted"
-                break
-            if time_limit > 0 and wall() >= time_limit:
-                break
-            codes = [p.exitcode for p in procs]
-            dead = [(r, c) for r, c in enumerate(codes) if c not in (None, 0)]
-            if dead:
-                drain(1.0)  # the worker's own traceback, if it managed to send it
-                r, c = dead[0]
-                error = error or f"worker {r} died with exit code {c} (no traceback: killed by a signal?)"
-                status = "failed"
-                break
-            if all(c == 0 for c in codes):
-                break
-            if total_frames > 0 and counters.frames.value >= total_frames:
-                counters.stop.set()  # the budget is spent: workers stop at their next check
-            now = time.monotonic()
-            if now >= next_log:
-                last_row = log_row() or last_row
-                next_log = now + float(cfg["log_every_s"])
-            elif bar is not None:
-                bar.update(counters.frames.value - bar.n)
-            if now >= next_ckpt:
-                save_checkpoint(run_dir / LAST, payload())
-                next_ckpt = now + float(cfg["checkpoint_every_s"])
-            if eval_games and eval_every > 0 and now >= next_eval:
-                entry = evaluate_now(lambda: signals.count > 0, final=False)  # the workers keep running
-                if entry is not None:
-                    print(f"[{entry['wall_s']:.0f}s] {eval_summary_line(entry)}", file=stream, flush=True)
-                next_eval = time.monotonic() + eval_every
-    finally:
-        counters.stop.set()
-        deadline = time.monotonic() + JOIN_TIMEOUT_S
-        seen = signals.count
-        while any(p.is_alive() for p in procs) and time.monotonic() < deadline and signals.count <= max(seen, 1):
-            drain(0.1)
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(5.0)
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
-        drain(0.01)
-        signals.restore()
-        if bar is not None:
-            bar.update(counters.frames.value - bar.n)
-            bar.close()
-
-    if last_row is None or counters.frames.value != last["frames"]:
-        last_row = log_row(force=last_row is None)
-    save_checkpoint(run_dir / LAST, payload())
-    evaluation, eval_lines = None, None
-    if status != "failed":
-        save_checkpoint(run_dir / FINAL, payload())
-        if eval_games:
-            evaluation, eval_lines = _final_evaluation(evaluate_now, stream)
-    csv_out.close()
-    if tb is not None:
-        tb.experiment.flush()
-    if error is not None:
-        print(error.rstrip(), file=stream, flush=True)
-        print("pomrl.train: stopped, a worker failed (traceback above); last.pt written", file=stream, flush=True)
-    elif status == "interrupted":
-        print(f"pomrl.train: interrupted; checkpoint written to {run_dir / LAST}", file=stream, flush=True)
-    msgs.close()
-    return RunResult(
-        status=status,
-        frames=counters.frames.value,
-        episodes=counters.episodes.value,
-        updates=counters.updates.value,
-        wall_s=wall(),
-        run_dir=run_dir,
-        error=error,
-        last_row=last_row,
-        evaluation=evaluation,
-        eval_lines=eval_lines,
-    )
 
 
 def run_evaluation(

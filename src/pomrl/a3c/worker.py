@@ -2,8 +2,9 @@
 
 The worker function :func:`run_worker` is module-level so that ``spawn`` can pickle it by reference. A worker
 
-1. builds its env (``num_envs`` games; batched inference is what makes few cores fast), its local model and its
-   losses; a demonstrator worker (rank < k) also builds its ``UCTDemonstrator`` behaviour policy;
+1. builds its env (``num_envs`` games; batched inference is what makes few cores fast), its local model (sized from
+   the env's specs) and its losses; a demonstrator worker (rank < k) also builds its ``UCTDemonstrator`` behaviour
+   policy;
 2. loops: copy the global weights into the local model; act ``t_max`` steps in every game (the policy samples;
    a demonstrator acts with the planner); compute the A3C loss (plus the imitation term on demonstrators) on
    the ``[num_envs, t_max]`` window (plus, with ``algo.demo_replay``, a replay term on a minibatch of the shared
@@ -74,6 +75,17 @@ def sync_local(local: nn.Module, shared: nn.Module) -> None:
     with torch.no_grad():
         for lp, gp in zip(local.parameters(), shared.parameters()):
             lp.copy_(gp)
+
+
+def check_same_shapes(local: nn.Module, shared: nn.Module) -> None:
+    """Refuse a local model (sized from the worker's env specs) whose parameters differ in shape from the shared
+    model's (sized from the config in the parent), e.g. an env with another action count: a one-line ValueError."""
+    for (name, lp), gp in zip(local.named_parameters(), shared.parameters(), strict=True):
+        if lp.shape != gp.shape:
+            raise ValueError(
+                f"the worker's env specs size the model's {name} as {list(lp.shape)}, the shared model (sized from "
+                f"the config) as {list(gp.shape)}"
+            )
 
 
 def step_keys(
@@ -176,7 +188,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     torch.manual_seed(int(seeds[0]))
     num_envs = int(cfg["env"]["num_envs"])
     env = spec.env_factory(cfg, num_envs, int(seeds[1]))
-    model = make_actor_critic(cfg["model"])
+    model = make_actor_critic(cfg["model"], observation_spec=env.observation_spec, action_spec=env.action_spec)
+    check_same_shapes(model, shared_model)
     sync_local(model, shared_model)
     danger = spec.is_demo and cfg["demo"].get("trigger", "always") == "danger"
     losses = make_a3c_losses(model, algo, imitation_mask="planner_step" if danger else None)

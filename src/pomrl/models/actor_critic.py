@@ -3,7 +3,9 @@
 Shared trunk: 4 conv layers (32 filters, 3x3, stride 1, padding 1) on the env's ``observation`` planes
 ``[..., 28, 8, 8]``, then a dense layer of 128 units; two heads on the trunk's ``hidden`` output: a softmax policy
 over the 6 actions (``logits`` -> ``action``) and a linear state value (``state_value``). ``torchrl.modules.ConvNet``
-squashes any leading batch dims (``[B]``, ``[B, T]``), so the same modules serve acting and the losses.
+squashes any leading batch dims (``[B]``, ``[B, T]``), so the same modules serve acting and the losses. Given an
+env's specs, the input planes and the action count come from them (:func:`spec_sizes`), as torchrl's own a2c example
+sizes its network from its env; without, from the config (the paper's 28 planes + ``danger_planes``, 6 actions).
 
 Keys: trunk ``observation -> hidden``; policy head ``hidden (+ action_mask) (+ safe_mask) -> logits, action``;
 value head ``hidden -> state_value``.
@@ -20,6 +22,7 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictModuleBas
 from tensordict.nn.probabilistic import interaction_type
 from torch import nn
 from torchrl.data import Categorical as CategoricalSpec
+from torchrl.data import Composite
 from torchrl.modules import ActorValueOperator, ConvNet, MaskedCategorical, ProbabilisticActor, ValueOperator
 
 NUM_PLANES = 28
@@ -119,15 +122,52 @@ def input_planes(cfg: Mapping[str, Any] | None) -> int:
     return NUM_PLANES + model_options(cfg)["danger_planes"]
 
 
+def spec_sizes(cfg: Mapping[str, Any] | None, observation_spec: Any = None, action_spec: Any = None) -> tuple[int, int]:
+    """The network's ``(input planes, actions)``: from an env's specs where given, else the config's
+    (:func:`input_planes`, :data:`NUM_ACTIONS`).
+
+    ``observation_spec``: the env's ``observation_spec`` (a ``Composite``; its ``observation`` entry is read) or that
+    entry itself, laid out channels first ``[..., C, H, W]`` (``MiniPommermanEnv``: ``[B, 28, 8, 8]``); its ``C``
+    must be the planes the config reads (28 + ``model.danger_planes``) and ``H, W`` the 8 x 8 board. ``action_spec``:
+    a discrete spec (``Categorical`` / ``OneHot``, or a ``Composite`` with an ``action`` entry); its ``space.n`` is
+    the action count. A spec that does not fit raises ValueError."""
+    planes, actions = input_planes(cfg), NUM_ACTIONS
+    if observation_spec is not None:
+        if isinstance(observation_spec, Composite):
+            observation_spec = observation_spec["observation"]
+        shape = tuple(observation_spec.shape)
+        if len(shape) < 3:
+            raise ValueError(f"the observation spec must be [..., planes, {BOARD}, {BOARD}], got shape {list(shape)}")
+        if shape[-3] != planes:
+            k = planes - NUM_PLANES
+            raise ValueError(
+                f"the observation spec has {shape[-3]} planes but the model config reads {planes} "
+                f"({NUM_PLANES} + model.danger_planes={k})"
+            )
+        if shape[-2:] != (BOARD, BOARD):
+            raise ValueError(f"the observation spec's board is {list(shape[-2:])}, the network's is [{BOARD}, {BOARD}]")
+    if action_spec is not None:
+        if isinstance(action_spec, Composite):
+            action_spec = action_spec["action"]
+        n = getattr(getattr(action_spec, "space", None), "n", None)
+        if not isinstance(n, int) or n < 1:
+            raise ValueError(
+                f"the action spec must be discrete (Categorical / OneHot), got {type(action_spec).__name__}"
+            )
+        actions = n
+    return planes, actions
+
+
 class SafetyNet(nn.Module):
     """A small network of its own (no parameter shared with the actor-critic) that predicts, from the
     ``observation`` planes, which actions the simulator's safe-action filter allows: ``safety_logits`` ``[..., 6]``,
     ``sigmoid`` = P(action safe). Trained by binary cross-entropy on the env's ``safe_mask``
     (``algo.safety_net_coeff``); with ``model.action_filter: learned`` the policy acts within the actions it calls
     safe (:func:`learned_safe_mask`), so a trained agent needs no simulator filter. 2 conv layers x 16 filters
-    (3x3) and a dense layer of 128 units (a global view: the filter's reasoning spans blast lines and escapes)."""
+    (3x3) and a dense layer of 128 units (a global view: the filter's reasoning spans blast lines and escapes).
+    ``planes`` / ``actions``: the input planes and the action count (:func:`spec_sizes`)."""
 
-    def __init__(self, channels: int = 16, hidden: int = 128, planes: int = NUM_PLANES) -> None:
+    def __init__(self, channels: int = 16, hidden: int = 128, planes: int = NUM_PLANES, actions: int = NUM_ACTIONS):
         super().__init__()
         self.layers = nn.Sequential(
             nn.Conv2d(planes, channels, 3, padding=1),
@@ -137,13 +177,14 @@ class SafetyNet(nn.Module):
             nn.Flatten(),
             nn.Linear(channels * BOARD * BOARD, hidden),
             nn.ReLU(),
-            nn.Linear(hidden, NUM_ACTIONS),
+            nn.Linear(hidden, actions),
         )
+        self.actions = actions
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         lead = observation.shape[:-3]
         out = self.layers(observation.reshape(-1, *observation.shape[-3:]))
-        return out.reshape(*lead, NUM_ACTIONS)
+        return out.reshape(*lead, self.actions)
 
 
 def learned_safe_mask(safety_logits: torch.Tensor, threshold: float = 0.5) -> torch.Tensor:
@@ -201,7 +242,9 @@ class Trunk(nn.Module):
         return y.float()
 
 
-def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperator:
+def make_actor_critic(
+    cfg: Mapping[str, Any] | None = None, *, observation_spec: Any = None, action_spec: Any = None
+) -> ActorValueOperator:
     """Build the paper's network as an ``ActorValueOperator`` (shared trunk, policy head, value head).
 
     ``cfg`` holds the model options (``pomrl/conf/model/paper.yaml``: channels, conv_layers, kernel_size, hidden,
@@ -216,14 +259,19 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     (:class:`pomrl.checkpoint.CheckpointPolicy`) mask it with :func:`learned_safe_mask`.
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
     parameters are float32 either way, so checkpoints move freely between the two.
+    ``observation_spec`` / ``action_spec``: an env's specs (``env.observation_spec``, ``env.action_spec``), which
+    size the input planes and the action count (policy head, safety net, the actor's spec) where given
+    (:func:`spec_sizes`; a spec that disagrees with ``cfg``, e.g. its ``danger_planes``, raises ValueError); without
+    them the config's sizes (28 + ``danger_planes`` planes, 6 actions), as checkpoint loading builds the network.
 
     Use ``.get_policy_operator()`` / ``.get_value_operator()`` for the full actor / critic and
     ``.get_policy_head()`` / ``.get_value_head()`` for the heads that read ``hidden``.
     """
     opts = model_options(cfg)
+    planes, actions = spec_sizes(opts, observation_spec, action_spec)
     act = ACTIVATIONS[opts["activation"]]
     conv = ConvNet(
-        in_features=NUM_PLANES + opts["danger_planes"],
+        in_features=planes,
         num_cells=[opts["channels"]] * opts["conv_layers"],
         kernel_sizes=opts["kernel_size"],
         strides=1,
@@ -233,7 +281,7 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     layers = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
     trunk = Trunk(layers, resolve_compute_dtype(opts["compute_dtype"]))
     common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
-    logits = TensorDictModule(nn.Linear(opts["hidden"], NUM_ACTIONS), in_keys=["hidden"], out_keys=["logits"])
+    logits = TensorDictModule(nn.Linear(opts["hidden"], actions), in_keys=["hidden"], out_keys=["logits"])
     if opts["action_filter"] == "safe":
         dist_keys: Any = {"logits": "logits", "mask": "safe_mask"}
         if opts["masked_actions"]:
@@ -247,7 +295,7 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
         logits,
         in_keys=dist_keys,
         out_keys=["action"],
-        spec=CategoricalSpec(NUM_ACTIONS),
+        spec=CategoricalSpec(actions),
         distribution_class=dist_class,
         default_interaction_type=InteractionType.RANDOM,
         return_log_prob=False,
@@ -255,7 +303,7 @@ def make_actor_critic(cfg: Mapping[str, Any] | None = None) -> ActorValueOperato
     value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
     model = ActorValueOperator(common, policy_head, value_head)
     if opts["safety_net"]:  # a submodule of its own: in parameters() and state_dict(), never in the forward
-        net = SafetyNet(planes=NUM_PLANES + opts["danger_planes"])
+        net = SafetyNet(planes=planes, actions=actions)
         model.safety_net = TensorDictModule(net, in_keys=["observation"], out_keys=["safety_logits"])
         model.safety_net.threshold = float(opts["safety_threshold"])
     return model
