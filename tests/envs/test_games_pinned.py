@@ -2,7 +2,7 @@
 random-action steps, every output array hashed.
 
 The expected digests were recorded once from the code before issue 14's refactor (the compiled reset / step took
-some 20 arrays by position; now bundled in named tuples). A refactor must leave them as they are; only a
+some 20 arrays by position; every call now names them by keyword). A refactor must leave them as they are; only a
 deliberate change of the games' behaviour may re-record them (and says so in its commit).
 """
 

@@ -1,8 +1,8 @@
 """Pinned results of the UCT search: the exact root visits, backed-up value sums and moves of fixed-seed searches.
 
 The expected numbers were recorded once from the code before issue 14's refactor (the compiled kernels took some
-20 arrays by position; now bundled in named tuples). Any change of a single random draw, of the order in which the
-kernels consume the streams, or of a mixed-up argument changes them. Do not re-record them to make a refactor
+20 arrays by position; every call now names them by keyword). Any change of a single random draw, of the order in
+which the kernels consume the streams, or of a mixed-up argument changes them. Do not re-record them to make a refactor
 pass: a refactor must leave them as they are; only a deliberate change of the algorithm may re-record them (and
 says so in its commit).
 
@@ -14,11 +14,15 @@ advance). Positions: three boards from the simulator's ``reset`` advanced by 0, 
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
-from pomrl.mcts import UCTSearch
+from pomrl.envs.games import reset_games_nb, step_games_nb
+from pomrl.mcts import SearchOutput, UCTSearch, uct_search
 from pomrl.mcts.opponent_model import DEFAULT_HIDDEN, num_weights
+from pomrl.mcts.uct import descend_batch, finish_batch, reset_batch_trees, root_stats_batch, search_batch
 from pomrl.sim.constants import NUM_ACTIONS, START_RANDOM_CORNERS, STATE_SIZE
 from pomrl.sim.core import copy_state, is_done, new_state, step
 from pomrl.sim.generate import reset
@@ -220,3 +224,32 @@ def test_pinned_positions_are_mid_game():
     states, _ = positions()
     assert not any(is_done(s) for s in states)
     assert len({s.tobytes() for s in states}) == states.shape[0]
+
+
+def test_search_returns_a_named_output():
+    """``search`` and ``uct_search`` return a :class:`SearchOutput` (named fields; it still unpacks)."""
+    states, seats = positions()
+    out = UCTSearch(20, seed=3).search(states, seats)
+    assert isinstance(out, SearchOutput) and SearchOutput._fields == ("action", "visits", "values")
+    action, visits, values = out
+    assert action is out.action and visits is out.visits and values is out.values
+    assert out.action.dtype == np.int64 and out.action.shape == (3,)
+    assert out.visits.dtype == np.float32 and out.visits.shape == (3, NUM_ACTIONS)
+    assert out.values.dtype == np.float32 and out.values.shape == (3, NUM_ACTIONS)
+    assert out.visits.sum(axis=1).tolist() == [20, 20, 20]
+    one = uct_search(states[1], 1, rollouts=20, seed=3)
+    assert isinstance(one, SearchOutput) and isinstance(one.action, int)
+    assert one.visits.shape == (NUM_ACTIONS,) and one.values.shape == (NUM_ACTIONS,)
+
+
+@pytest.mark.parametrize(
+    "kernel",
+    [search_batch, descend_batch, finish_batch, root_stats_batch, reset_batch_trees, reset_games_nb, step_games_nb],
+)
+def test_kernels_reject_a_misnamed_keyword(kernel):
+    """The callers name every argument of the big kernels; a wrong name is a TypeError before any compilation."""
+    names = list(inspect.signature(kernel.py_func).parameters)
+    kwargs = dict.fromkeys(names[1:])
+    kwargs[names[0] + "_typo"] = None
+    with pytest.raises(TypeError):
+        kernel(**kwargs)

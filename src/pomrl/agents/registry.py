@@ -98,7 +98,7 @@ class MCTSAgent:
         self.seat, self.rng = int(seat), rng.reshape(1, 1)
 
     def act(self, state: np.ndarray) -> int:
-        return int(self.search.search(state[None], [self.seat], rngs=self.rng)[0][0])
+        return int(self.search.search(state[None], [self.seat], rngs=self.rng).action[0])
 
 
 def _make_mcts(cfg: Any) -> Agent:

@@ -187,7 +187,9 @@ def danger_timeline(s, cells, blasts, expl, deadly, blocked):
     nb = load_bombs(s, cells, blasts, expl)
     board = s[OFF_BOARD : OFF_BOARD + NCELLS]
     flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
-    return _timeline(board, cells, blasts, expl, nb, deadly, blocked, flames)
+    return _timeline(
+        board=board, cells=cells, blasts=blasts, expl=expl, nb=nb, deadly=deadly, blocked=blocked, flames=flames
+    )
 
 
 @njit(cache=True)
@@ -214,7 +216,7 @@ def safe_action_bits(s, seat, mem):
     masks = np.empty((2, T_MAX), dtype=np.uint64)  # the one allocation: 2 x 16 bitboards
     deadly = masks[0]
     blocked = masks[1]
-    last = danger_timeline(s, cells, blasts, expl, deadly, blocked)
+    last = danger_timeline(s=s, cells=cells, blasts=blasts, expl=expl, deadly=deadly, blocked=blocked)
     nb = s[OFF_NBOMBS]
     bomb_here = False
     bomb_cells = _ZERO
@@ -234,9 +236,18 @@ def safe_action_bits(s, seat, mem):
             for k in range(nb):
                 expl[k] = s[OFF_BOMBS + k * BOMB_FIELDS + B_LIFE]
             expl[nb] = BOMB_LIFE
-            b_last = _timeline(board, cells, blasts, expl, nb + 1, deadly, blocked, flames)
+            b_last = _timeline(
+                board=board,
+                cells=cells,
+                blasts=blasts,
+                expl=expl,
+                nb=nb + 1,
+                deadly=deadly,
+                blocked=blocked,
+                flames=flames,
+            )
             ok_first = (deadly[1] & _bit(me)) == _ZERO
-            ok_all = _survives(me, deadly, blocked, b_last, enemy_bit)
+            ok_all = _survives(start=me, deadly=deadly, blocked=blocked, last=b_last, enemy_bit=enemy_bit)
         else:
             t = me
             if a != 0:
@@ -249,7 +260,7 @@ def safe_action_bits(s, seat, mem):
                     if not ((blocked[1] | enemy_bit) >> np.uint64(q)) & _ONE:
                         t = q
             ok_first = (deadly[1] & _bit(t)) == _ZERO
-            ok_all = _survives(t, deadly, blocked, last, enemy_bit)
+            ok_all = _survives(start=t, deadly=deadly, blocked=blocked, last=last, enemy_bit=enemy_bit)
         if ok_all:
             safe |= 1 << a
         if ok_first:

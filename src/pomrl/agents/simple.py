@@ -212,7 +212,7 @@ def _escape(board, enemy, me, udir, urange, nun, mem, src):
             n = _next(me, udir[i])
             if n < 0 or not _passable(board[n], enemy):
                 continue
-            if _not_stuck(board, enemy, me, n, urange[i], seen, queue):
+            if _not_stuck(board=board, enemy=enemy, me=me, n=n, rng_=urange[i], seen=seen, queue=queue):
                 choice(src, 1)  # the reference draws even from a one-element list
                 return udir[i]
         choice(src, 1)
@@ -321,14 +321,14 @@ def simple_act(s, seat, mem, src):
         elif p % N == mc:
             nun = _add_unsafe(udir, urange, nun, DOWN if mr < p // N else UP, b)
     if nun > 0:
-        return _escape(board, enemy, me, udir, urange, nun, mem, src)
+        return _escape(board=board, enemy=enemy, me=me, udir=udir, urange=urange, nun=nun, mem=mem, src=src)
 
     # ---- C: bomb an adjacent enemy ----
     adjacent = False
     for p in range(NCELLS):
         if board[p] == enemy and dist[p] == 1:
             adjacent = True
-    if adjacent and _maybe_bomb(ammo, bs, board, dist, me):
+    if adjacent and _maybe_bomb(ammo=ammo, bs=bs, board=board, dist=dist, me=me):
         return BOMB_ACTION
 
     # ---- D: chase the enemy ----
@@ -344,7 +344,7 @@ def simple_act(s, seat, mem, src):
 
     # ---- F: wood next to me ----
     if _toward(prev, me, _nearest(board, dist, WOOD, WOOD, 1)) != 0:
-        return BOMB_ACTION if _maybe_bomb(ammo, bs, board, dist, me) else STOP
+        return BOMB_ACTION if _maybe_bomb(ammo=ammo, bs=bs, board=board, dist=dist, me=me) else STOP
 
     # ---- G: walk toward wood ----
     dr = _toward(prev, me, _nearest(board, dist, WOOD, WOOD, 2))

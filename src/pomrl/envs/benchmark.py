@@ -21,7 +21,7 @@ import time
 import numpy as np
 import torch
 
-from .games import make_games, new_outputs, reset_games_nb, step_games_nb
+from .games import make_games, new_outputs, reset_games_nb, step_games_nb, view_outputs
 from .mini_pommerman import MiniPommermanEnv
 
 
@@ -29,22 +29,23 @@ def _raw_loop(B: int, actions: np.ndarray) -> float:
     """Seconds for ``len(actions)`` batched steps (with resets of finished games) through the compiled core."""
     g = make_games(B, "static", "random_corners", "paper", "random", seed=0)
     out = new_outputs(B)
+    views = view_outputs(out)  # the output arrays by keyword, built once
     ones = np.ones(B, dtype=np.bool_)
 
     def reset(mask):
         reset_games_nb(
-            mask, g.start_mode, g.learner_seat, g.states, g.seats, g.board_rngs, g.seat_rngs, g.opp_mems,
-            g.trackers, g.ep_return, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
-            out.outcome, out.suicide, out.kill,
+            reset_mask=mask, start_mode=g.start_mode, learner_seat=g.learner_seat, states=g.states, seats=g.seats,
+            board_rngs=g.board_rngs, seat_rngs=g.seat_rngs, opp_mems=g.opp_mems, trackers=g.trackers,
+            ep_return=g.ep_return, **views,
         )  # fmt: skip
 
     reset(ones)
     t0 = time.perf_counter()
     for t in range(actions.shape[0]):
         step_games_nb(
-            actions[t], g.opp_kind, g.tie_mode, g.states, g.scratch, g.seats, g.opp_mems, g.opp_rngs, g.trackers,
-            g.ep_return, g.ws, out.obs, out.state, out.seat, out.mask, out.reward, out.done, out.ep_reward,
-            out.outcome, out.suicide, out.kill,
+            actions=actions[t], opp_kind=g.opp_kind, tie_mode=g.tie_mode, states=g.states, scratch=g.scratch,
+            seats=g.seats, opp_mems=g.opp_mems, opp_rngs=g.opp_rngs, trackers=g.trackers, ep_return=g.ep_return,
+            ws=g.ws, **views,
         )  # fmt: skip
         d = out.done[:, 0]
         if d.any():

@@ -5,6 +5,10 @@ by one ``@njit`` call each. No torch here.
 Per-game randomness comes from three splitmix streams per game (:mod:`pomrl.sim.rng`), all derived from one seed
 by :func:`make_games` / :func:`seed_games`: ``board_rngs`` (board generation), ``seat_rngs`` (the learner's seat
 per episode) and ``opp_rngs`` (the opponent's own draws). Same seed, same games, same opponent moves.
+
+The kernels take flat arrays; every call of one with many arguments names them by keyword (numba folds keywords to
+positions: free inside compiled code, about 2 us per call from Python, +0.8 us for the :func:`view_outputs` dict that
+gives the output arrays their kernel names; a B=1 ``step_games_nb`` call went from 5.7 to 8.5 us).
 """
 
 from __future__ import annotations
@@ -170,7 +174,16 @@ def reset_games_nb(
             reset_memory(opp_mems[b])
             reset_tracker(trackers[b])
             ep_return[b] = 0.0
-        _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+        _write_view(
+            b=b,
+            states=states,
+            seats=seats,
+            trackers=trackers,
+            obs=obs,
+            state_out=state_out,
+            seat_out=seat_out,
+            mask_out=mask_out,
+        )
         reward_out[b, 0] = 0.0
         done_out[b, 0] = is_done(states[b])
         ep_reward_out[b, 0] = 0.0
@@ -211,14 +224,14 @@ def dies_without_bombs_of(prev, a0, a1, owner, victim, cf, ws):
 def is_suicide(prev, a0, a1, seat, cf, ws):
     """``seat`` died in the step from ``prev``: would it also have died without the enemy's bombs? (its own bombs
     or standing flames killed it). Used by the env and by :mod:`pomrl.evaluate`."""
-    return dies_without_bombs_of(prev, a0, a1, 1 - seat, seat, cf, ws)
+    return dies_without_bombs_of(prev=prev, a0=a0, a1=a1, owner=1 - seat, victim=seat, cf=cf, ws=ws)
 
 
 @njit(cache=True)
 def is_kill(prev, a0, a1, seat, cf, ws):
     """The enemy of ``seat`` died in the step from ``prev``: would it have survived without ``seat``'s bombs?
     (``seat``'s bombs killed it, alone or with help). Used by the env and by :mod:`pomrl.evaluate`."""
-    return not dies_without_bombs_of(prev, a0, a1, seat, 1 - seat, cf, ws)
+    return not dies_without_bombs_of(prev=prev, a0=a0, a1=a1, owner=seat, victim=1 - seat, cf=cf, ws=ws)
 
 
 @njit(cache=True)
@@ -266,7 +279,16 @@ def step_games_nb(
             opp_action_out[b] = 0
         if is_done(s):
             done_out[b, 0] = True
-            _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+            _write_view(
+                b=b,
+                states=states,
+                seats=seats,
+                trackers=trackers,
+                obs=obs,
+                state_out=state_out,
+                seat_out=seat_out,
+                mask_out=mask_out,
+            )
             continue
         a = actions[b]
         if a < 0 or a >= NUM_ACTIONS:
@@ -283,7 +305,16 @@ def step_games_nb(
         reward_out[b, 0] = r
         ep_return[b] += r
         update_tracker(trackers[b], prev, s, seat)
-        _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out)
+        _write_view(
+            b=b,
+            states=states,
+            seats=seats,
+            trackers=trackers,
+            obs=obs,
+            state_out=state_out,
+            seat_out=seat_out,
+            mask_out=mask_out,
+        )
         d = is_done(s)
         done_out[b, 0] = d
         if d:
@@ -292,9 +323,26 @@ def step_games_nb(
             en = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
             outcome_out[b, 0] = 1 if (me and not en) else (-1 if (en and not me) else 0)
             if not me:
-                suicide_out[b, 0] = is_suicide(prev, a0, a1, seat, cf, ws)
+                suicide_out[b, 0] = is_suicide(prev=prev, a0=a0, a1=a1, seat=seat, cf=cf, ws=ws)
             if not en:
-                kill_out[b, 0] = is_kill(prev, a0, a1, seat, cf, ws)
+                kill_out[b, 0] = is_kill(prev=prev, a0=a0, a1=a1, seat=seat, cf=cf, ws=ws)
+
+
+def view_outputs(out: SimpleNamespace) -> dict[str, np.ndarray]:
+    """The output arrays of :func:`new_outputs` under the keyword names of :func:`reset_games_nb` /
+    :func:`step_games_nb` (both write the same ten; ``safe_mask`` and ``opp_action`` are filled apart)."""
+    return {
+        "obs": out.obs,
+        "state_out": out.state,
+        "seat_out": out.seat,
+        "mask_out": out.mask,
+        "reward_out": out.reward,
+        "done_out": out.done,
+        "ep_reward_out": out.ep_reward,
+        "outcome_out": out.outcome,
+        "suicide_out": out.suicide,
+        "kill_out": out.kill,
+    }
 
 
 def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNamespace:
@@ -303,26 +351,17 @@ def reset_games(g: SimpleNamespace, mask: np.ndarray | None = None) -> SimpleNam
     if mask is None:
         mask = np.ones(g.num_envs, dtype=np.bool_)
     reset_games_nb(
-        mask,
-        g.start_mode,
-        g.learner_seat,
-        g.states,
-        g.seats,
-        g.board_rngs,
-        g.seat_rngs,
-        g.opp_mems,
-        g.trackers,
-        g.ep_return,
-        out.obs,
-        out.state,
-        out.seat,
-        out.mask,
-        out.reward,
-        out.done,
-        out.ep_reward,
-        out.outcome,
-        out.suicide,
-        out.kill,
+        reset_mask=mask,
+        start_mode=g.start_mode,
+        learner_seat=g.learner_seat,
+        states=g.states,
+        seats=g.seats,
+        board_rngs=g.board_rngs,
+        seat_rngs=g.seat_rngs,
+        opp_mems=g.opp_mems,
+        trackers=g.trackers,
+        ep_return=g.ep_return,
+        **view_outputs(out),
     )
     if g.want_safe_mask:
         safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)
@@ -333,28 +372,19 @@ def step_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
     """Step all games with the learner actions ``actions`` (int64 [B]); the outputs of all B games."""
     out = new_outputs(g.num_envs)
     step_games_nb(
-        actions,
-        g.opp_kind,
-        g.tie_mode,
-        g.states,
-        g.scratch,
-        g.seats,
-        g.opp_mems,
-        g.opp_rngs,
-        g.trackers,
-        g.ep_return,
-        g.ws,
-        out.obs,
-        out.state,
-        out.seat,
-        out.mask,
-        out.reward,
-        out.done,
-        out.ep_reward,
-        out.outcome,
-        out.suicide,
-        out.kill,
-        out.opp_action,
+        actions=actions,
+        opp_kind=g.opp_kind,
+        tie_mode=g.tie_mode,
+        states=g.states,
+        scratch=g.scratch,
+        seats=g.seats,
+        opp_mems=g.opp_mems,
+        opp_rngs=g.opp_rngs,
+        trackers=g.trackers,
+        ep_return=g.ep_return,
+        ws=g.ws,
+        **view_outputs(out),
+        opp_action_out=out.opp_action,
     )
     if g.want_safe_mask:
         safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)

@@ -32,7 +32,7 @@ def danger_planes_batch(states, out):
     K = out.shape[1]
     one = np.uint64(1)
     for b in range(states.shape[0]):
-        danger_timeline(states[b], cells, blasts, expl, deadly, blocked)
+        danger_timeline(s=states[b], cells=cells, blasts=blasts, expl=expl, deadly=deadly, blocked=blocked)
         for k in range(K):
             bits = deadly[k + 1]
             for q in range(NCELLS):

@@ -46,8 +46,8 @@ def midgame_states(n: int = 24, seed: int = 0) -> np.ndarray:
         reset(s, make_rng(seed * 1000 + game), START_RANDOM_CORNERS)
         game += 1
         while not is_done(s) and len(out) < n:
-            a0 = int(players[0].search(s, 0)[0][0])
-            a1 = int(players[1].search(s, 1)[0][0])
+            a0 = int(players[0].search(s, 0).action[0])
+            a1 = int(players[1].search(s, 1).action[0])
             step(s, a0, a1)
             if s[OFF_STEP] in _SAMPLE_STEPS and not is_done(s):
                 out.append(s.copy())

@@ -45,7 +45,7 @@ def is_danger_ws(s, seat, scratch, masks):
         if dist <= s[eo + A_BLAST] + REACH_MARGIN:
             return True
     deadly = masks[0]
-    last = danger_timeline(s, scratch[0], scratch[1], scratch[2], deadly, masks[1])
+    last = danger_timeline(s=s, cells=scratch[0], blasts=scratch[1], expl=scratch[2], deadly=deadly, blocked=masks[1])
     me = _ONE << np.uint64(s[ao + A_ROW] * N + s[ao + A_COL])
     near = me | expand_bits(me)
     for k in range(1, last + 1):

@@ -142,9 +142,9 @@ class UCTDemonstrator(TensorDictModuleBase):
             if idx.size:  # game b keeps drawing from stream b
                 streams = self.search.streams(n)
                 sub = streams[idx]
-                a, v, q = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
+                out = self.search.search(states[idx], seats[idx], rngs=sub, budgets=budgets)
                 streams[idx] = sub
-                actions[idx], visits[idx], values[idx] = a, v, q
+                actions[idx], visits[idx], values[idx] = out.action, out.visits, out.values
                 rollouts[idx] = self.search.rollouts if budgets is None else budgets
         shape = state.shape[:-1] if not unbatched else ()
         device = state.device

@@ -53,6 +53,7 @@ weights the search reads).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -76,6 +77,20 @@ LEARNED = 4  # the learned opponent model (pomrl.mcts.opponent_model), next to t
 #: the opponent models of the search: the built-in agents and ``learned``
 OPPONENT_MODELS = {**OPPONENTS, "learned": LEARNED}
 ACTION_FILTERS = ("none", "safe")
+
+
+class SearchOutput(NamedTuple):
+    """The result of :meth:`UCTSearch.search` (and of :func:`uct_search`, for one game), like mctx's
+    ``PolicyOutput``; it unpacks like the plain ``(action, visits, values)`` tuple it replaces.
+
+    ``action``: the robust child of each game (int64 ``[B]``; an ``int`` from :func:`uct_search`); ``visits``:
+    the root visit counts per action (float32 ``[B, 6]``, each row sums to the game's budget); ``values``: the
+    mean backed-up value of each root action (float32 ``[B, 6]``, 0 for an action never tried).
+    """
+
+    action: np.ndarray | int
+    visits: np.ndarray
+    values: np.ndarray
 
 
 class SearchWorkspace:
@@ -120,7 +135,10 @@ class SearchWorkspace:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# compiled core (one game; the batch drivers loop over games)
+# compiled core (one game; the batch drivers loop over games). The kernels keep flat array parameters (bundling
+# them into named tuples made the hot loops slower, docs/benchmarks.md); instead every call of a kernel with many
+# arguments names them by keyword: numba folds keywords to positions when it compiles the caller, so it costs
+# nothing inside compiled code, and two swapped arrays read as a wrong name at the call site.
 
 
 @njit(cache=True, inline="always")
@@ -132,7 +150,7 @@ def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val):
     if st[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] == 0:
         return 0
     if opp_kind == LEARNED:
-        return learned_act(st, 1 - seat, opp_net, opp_idx, opp_val, rng)
+        return learned_act(s=st, seat=1 - seat, w=opp_net, idx=opp_idx, val=opp_val, rng=rng)
     return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
@@ -214,7 +232,17 @@ def _descend(
             value_sum[new] = 0.0
             children[node, a] = new
             n_children[node] = nc + 1
-            _step_pair(st, seat, a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
+            a_op = _opp_action(
+                st=st,
+                seat=seat,
+                opp_kind=opp_kind,
+                opp_mem=opp_mem,
+                rng=rng,
+                opp_net=opp_net,
+                opp_idx=opp_idx,
+                opp_val=opp_val,
+            )
+            _step_pair(st=st, seat=seat, a_me=a, a_op=a_op, sim_ws=sim_ws)
             path[plen] = new
             plen += 1
             d += 1
@@ -235,7 +263,17 @@ def _descend(
                 best_u = u
                 best_a = x
         node = children[node, best_a]
-        _step_pair(st, seat, best_a, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
+        a_op = _opp_action(
+            st=st,
+            seat=seat,
+            opp_kind=opp_kind,
+            opp_mem=opp_mem,
+            rng=rng,
+            opp_net=opp_net,
+            opp_idx=opp_idx,
+            opp_val=opp_val,
+        )
+        _step_pair(st=st, seat=seat, a_me=best_a, a_op=a_op, sim_ws=sim_ws)
         path[plen] = node
         plen += 1
         d += 1
@@ -259,7 +297,17 @@ def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_ki
     """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
     while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
-        _step_pair(st, seat, a_me, _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val), sim_ws)
+        a_op = _opp_action(
+            st=st,
+            seat=seat,
+            opp_kind=opp_kind,
+            opp_mem=opp_mem,
+            rng=rng,
+            opp_net=opp_net,
+            opp_idx=opp_idx,
+            opp_val=opp_val,
+        )
+        _step_pair(st=st, seat=seat, a_me=a_me, a_op=a_op, sim_ws=sim_ws)
         d += 1
         if is_done(st):
             return float(reward(st, seat, tie_mode))
@@ -357,43 +405,60 @@ def search_batch(
         ova = opp_val[b]
         alw = allowed[b]
         n_alw = _count(alw)
-        _reset_tree(ch, nch, vis, vs)
+        _reset_tree(children=ch, n_children=nch, visits=vis, value_sum=vs)
         n_nodes = 1
         for _ in range(budgets[b]):
             n_nodes, plen, status, v, d = _descend(
-                roots[b],
-                seat,
-                depth,
-                c,
-                tie_mode,
-                rng,
-                st,
-                sws,
-                ch,
-                nch,
-                vis,
-                vs,
-                n_nodes,
-                pth,
-                opp_kind,
-                om,
-                opp_net,
-                oix,
-                ova,
-                alw,
-                n_alw,
+                root=roots[b],
+                seat=seat,
+                depth=depth,
+                c=c,
+                tie_mode=tie_mode,
+                rng=rng,
+                st=st,
+                sim_ws=sws,
+                children=ch,
+                n_children=nch,
+                visits=vis,
+                value_sum=vs,
+                n_nodes=n_nodes,
+                path=pth,
+                opp_kind=opp_kind,
+                opp_mem=om,
+                opp_net=opp_net,
+                opp_idx=oix,
+                opp_val=ova,
+                allowed=alw,
+                n_allowed=n_alw,
             )
             if status == LEAF:
-                v = _rollout(st, seat, d, depth, tie_mode, rng, sws, dummy, False, roll_kind, om, opp_net, oix, ova)
-            _backprop(pth, plen, vis, vs, v)
-        out_actions[b] = _root_stats(ch, vis, vs, out_visits[b], out_values[b])
+                v = _rollout(
+                    st=st,
+                    seat=seat,
+                    d=d,
+                    depth=depth,
+                    tie_mode=tie_mode,
+                    rng=rng,
+                    sim_ws=sws,
+                    probs=dummy,
+                    use_probs=False,
+                    opp_kind=roll_kind,
+                    opp_mem=om,
+                    opp_net=opp_net,
+                    opp_idx=oix,
+                    opp_val=ova,
+                )
+            _backprop(path=pth, plen=plen, visits=vis, value_sum=vs, v=v)
+        out_actions[b] = _root_stats(
+            children=ch, visits=vis, value_sum=vs, out_visits=out_visits[b], out_values=out_values[b]
+        )
 
 
 @njit(cache=True)
 def reset_batch_trees(children, n_children, visits, value_sum, n_nodes, batch):
     """Start a new search in games 0..batch-1 (root node only)."""
     for b in range(batch):
-        _reset_tree(children[b], n_children[b], visits[b], value_sum[b])
+        _reset_tree(children=children[b], n_children=n_children[b], visits=visits[b], value_sum=value_sum[b])
         n_nodes[b] = 1
 
 
@@ -433,27 +498,27 @@ def descend_batch(
             status[b] = SKIPPED
             continue
         nn, plen, stt, v, d = _descend(
-            roots[b],
-            seats[b],
-            depth,
-            c,
-            tie_mode,
-            rngs[b],
-            states[b],
-            sim_ws[b],
-            children[b],
-            n_children[b],
-            visits[b],
-            value_sum[b],
-            n_nodes[b],
-            path[b],
-            opp_kind,
-            opp_mem[b],
-            opp_net,
-            opp_idx[b],
-            opp_val[b],
-            allowed[b],
-            _count(allowed[b]),
+            root=roots[b],
+            seat=seats[b],
+            depth=depth,
+            c=c,
+            tie_mode=tie_mode,
+            rng=rngs[b],
+            st=states[b],
+            sim_ws=sim_ws[b],
+            children=children[b],
+            n_children=n_children[b],
+            visits=visits[b],
+            value_sum=value_sum[b],
+            n_nodes=n_nodes[b],
+            path=path[b],
+            opp_kind=opp_kind,
+            opp_mem=opp_mem[b],
+            opp_net=opp_net,
+            opp_idx=opp_idx[b],
+            opp_val=opp_val[b],
+            allowed=allowed[b],
+            n_allowed=_count(allowed[b]),
         )
         n_nodes[b] = nn
         path_len[b] = plen
@@ -492,29 +557,35 @@ def finish_batch(
         v = leaf_value[b]
         if status[b] == LEAF:
             v = _rollout(
-                states[b],
-                seats[b],
-                leaf_depth[b],
-                depth,
-                tie_mode,
-                rngs[b],
-                sim_ws[b],
-                probs[b],
-                True,
-                opp_kind,
-                opp_mem[b],
-                opp_net,
-                opp_idx[b],
-                opp_val[b],
+                st=states[b],
+                seat=seats[b],
+                d=leaf_depth[b],
+                depth=depth,
+                tie_mode=tie_mode,
+                rng=rngs[b],
+                sim_ws=sim_ws[b],
+                probs=probs[b],
+                use_probs=True,
+                opp_kind=opp_kind,
+                opp_mem=opp_mem[b],
+                opp_net=opp_net,
+                opp_idx=opp_idx[b],
+                opp_val=opp_val[b],
             )
-        _backprop(path[b], path_len[b], visits[b], value_sum[b], v)
+        _backprop(path=path[b], plen=path_len[b], visits=visits[b], value_sum=value_sum[b], v=v)
 
 
 @njit(cache=True)
 def root_stats_batch(children, visits, value_sum, batch, out_actions, out_visits, out_values):
     """Robust child, root visits and mean values for games 0..batch-1."""
     for b in range(batch):
-        out_actions[b] = _root_stats(children[b], visits[b], value_sum[b], out_visits[b], out_values[b])
+        out_actions[b] = _root_stats(
+            children=children[b],
+            visits=visits[b],
+            value_sum=value_sum[b],
+            out_visits=out_visits[b],
+            out_values=out_values[b],
+        )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -557,7 +628,8 @@ def _check_roots(states: np.ndarray, seats: np.ndarray) -> None:
 class UCTSearch:
     """A reusable UCT searcher: fixed parameters, one workspace, one random stream per batch slot.
 
-    ``search(states [B, S] int16, seats [B]) -> (actions int64 [B], visits float32 [B, 6], values float32 [B, 6])``.
+    ``search(states [B, S] int16, seats [B]) -> SearchOutput(action int64 [B], visits float32 [B, 6], values float32
+    [B, 6])`` (a named tuple; it unpacks like ``actions, visits, values = ...``).
     ``visits`` are the root visit counts (they sum to the game's budget, ``rollouts`` by default), ``values`` the
     mean backed-up value of each root action (0 for an action never tried, which only happens when the budget is
     below the number of root actions, or for an action the safe filter removed).
@@ -642,8 +714,9 @@ class UCTSearch:
 
     def search(
         self, states: np.ndarray, seats, rngs: np.ndarray | None = None, budgets: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Search every game of the batch; see the class docstring.
+    ) -> SearchOutput:
+        """Search every game of the batch; see the class docstring. Returns a :class:`SearchOutput`
+        ``(action [B], visits [B, 6], values [B, 6])``.
 
         ``rngs`` (optional, uint64 ``[B, 1]``): draw from these streams (advanced in place) instead of the
         searcher's own, e.g. one stream per game so that a game's moves do not depend on the games before it.
@@ -677,67 +750,74 @@ class UCTSearch:
             raise ValueError(f"rngs: expected uint64 [{batch}, 1], got {rngs.dtype} {list(rngs.shape)}")
         if self.rollout_policy is None:
             search_batch(
-                states,
-                seats,
-                ws.budgets,
-                self.depth,
-                self.c,
-                self.tie_mode,
-                rngs,
-                ws.states,
-                ws.sim_ws,
-                ws.children,
-                ws.n_children,
-                ws.visits,
-                ws.value_sum,
-                ws.path,
-                self.opponent_kind,
-                self.rollout_opponent_kind,
-                ws.opp_mem,
-                self.opponent_weights,
-                ws.opp_idx,
-                ws.opp_val,
-                ws.allowed,
-                actions,
-                visits,
-                values,
+                roots=states,
+                seats=seats,
+                budgets=ws.budgets,
+                depth=self.depth,
+                c=self.c,
+                tie_mode=self.tie_mode,
+                rngs=rngs,
+                states=ws.states,
+                sim_ws=ws.sim_ws,
+                children=ws.children,
+                n_children=ws.n_children,
+                visits=ws.visits,
+                value_sum=ws.value_sum,
+                path=ws.path,
+                opp_kind=self.opponent_kind,
+                roll_kind=self.rollout_opponent_kind,
+                opp_mem=ws.opp_mem,
+                opp_net=self.opponent_weights,
+                opp_idx=ws.opp_idx,
+                opp_val=ws.opp_val,
+                allowed=ws.allowed,
+                out_actions=actions,
+                out_visits=visits,
+                out_values=values,
             )
         else:
             self._search_biased(states, seats, ws, rngs, actions, visits, values)
-        return actions, visits, values
+        return SearchOutput(action=actions, visits=visits, values=values)
 
     def _search_biased(self, states, seats, ws, rngs, actions, visits, values) -> None:
         batch = states.shape[0]
-        reset_batch_trees(ws.children, ws.n_children, ws.visits, ws.value_sum, ws.n_nodes, batch)
+        reset_batch_trees(
+            children=ws.children,
+            n_children=ws.n_children,
+            visits=ws.visits,
+            value_sum=ws.value_sum,
+            n_nodes=ws.n_nodes,
+            batch=batch,
+        )
         probs = np.zeros((batch, NUM_ACTIONS), dtype=np.float64)
         for it in range(int(ws.budgets[:batch].max())):
             descend_batch(
-                states,
-                seats,
-                self.depth,
-                self.c,
-                self.tie_mode,
-                rngs,
-                ws.states,
-                ws.sim_ws,
-                ws.children,
-                ws.n_children,
-                ws.visits,
-                ws.value_sum,
-                ws.n_nodes,
-                ws.path,
-                ws.path_len,
-                ws.status,
-                ws.leaf_value,
-                ws.leaf_depth,
-                self.opponent_kind,
-                ws.opp_mem,
-                self.opponent_weights,
-                ws.opp_idx,
-                ws.opp_val,
-                ws.allowed,
-                ws.budgets,
-                it,
+                roots=states,
+                seats=seats,
+                depth=self.depth,
+                c=self.c,
+                tie_mode=self.tie_mode,
+                rngs=rngs,
+                states=ws.states,
+                sim_ws=ws.sim_ws,
+                children=ws.children,
+                n_children=ws.n_children,
+                visits=ws.visits,
+                value_sum=ws.value_sum,
+                n_nodes=ws.n_nodes,
+                path=ws.path,
+                path_len=ws.path_len,
+                status=ws.status,
+                leaf_value=ws.leaf_value,
+                leaf_depth=ws.leaf_depth,
+                opp_kind=self.opponent_kind,
+                opp_mem=ws.opp_mem,
+                opp_net=self.opponent_weights,
+                opp_idx=ws.opp_idx,
+                opp_val=ws.opp_val,
+                allowed=ws.allowed,
+                budgets=ws.budgets,
+                iteration=it,
             )
             need = np.flatnonzero(ws.status[:batch] == LEAF)
             if need.size:
@@ -751,27 +831,35 @@ class UCTSearch:
                     raise ValueError("rollout_policy: every row of probabilities must have a positive sum")
                 probs[need] = p / tot
             finish_batch(
-                seats,
-                self.depth,
-                self.tie_mode,
-                rngs,
-                ws.states,
-                ws.sim_ws,
-                ws.visits,
-                ws.value_sum,
-                ws.path,
-                ws.path_len,
-                ws.status,
-                ws.leaf_value,
-                ws.leaf_depth,
-                probs,
-                self.rollout_opponent_kind,
-                ws.opp_mem,
-                self.opponent_weights,
-                ws.opp_idx,
-                ws.opp_val,
+                seats=seats,
+                depth=self.depth,
+                tie_mode=self.tie_mode,
+                rngs=rngs,
+                states=ws.states,
+                sim_ws=ws.sim_ws,
+                visits=ws.visits,
+                value_sum=ws.value_sum,
+                path=ws.path,
+                path_len=ws.path_len,
+                status=ws.status,
+                leaf_value=ws.leaf_value,
+                leaf_depth=ws.leaf_depth,
+                probs=probs,
+                opp_kind=self.rollout_opponent_kind,
+                opp_mem=ws.opp_mem,
+                opp_net=self.opponent_weights,
+                opp_idx=ws.opp_idx,
+                opp_val=ws.opp_val,
             )
-        root_stats_batch(ws.children, ws.visits, ws.value_sum, batch, actions, visits, values)
+        root_stats_batch(
+            children=ws.children,
+            visits=ws.visits,
+            value_sum=ws.value_sum,
+            batch=batch,
+            out_actions=actions,
+            out_visits=visits,
+            out_values=values,
+        )
 
 
 def _check_weights(weights) -> np.ndarray:
@@ -797,10 +885,20 @@ def uct_search(
     rollout_opponent: str | None = None,
     action_filter: str = "none",
     opponent_weights: np.ndarray | None = None,
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """One search from one state (a fresh searcher): ``(action, visits [6], mean values [6])``."""
+) -> SearchOutput:
+    """One search from one state (a fresh searcher): a :class:`SearchOutput` ``(action int, visits [6], mean
+    values [6])``."""
     s = UCTSearch(
-        rollouts, depth, c, tie_mode, seed, rollout_policy, opponent, rollout_opponent, action_filter, opponent_weights
+        rollouts=rollouts,
+        depth=depth,
+        c=c,
+        tie_mode=tie_mode,
+        seed=seed,
+        rollout_policy=rollout_policy,
+        opponent=opponent,
+        rollout_opponent=rollout_opponent,
+        action_filter=action_filter,
+        opponent_weights=opponent_weights,
     )
-    a, v, q = s.search(np.asarray(state)[None], [seat])
-    return int(a[0]), v[0], q[0]
+    out = s.search(np.asarray(state)[None], [seat])
+    return SearchOutput(action=int(out.action[0]), visits=out.visits[0], values=out.values[0])
