@@ -41,7 +41,8 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from .config import CONF_DIR, ConfigError, check_group_choices
+from .cli import Tee, check_choices_or_exit, remove_if_empty
+from .config import CONF_DIR
 
 METRICS = (
     "round",
@@ -272,17 +273,18 @@ def save_student(path: Path, student, cfg, model_cfg, counters) -> None:
     save_checkpoint(path, {"kind": "model", "model": student.state_dict(), "counters": counters, "config": config})
 
 
-def run_distillation(cfg: dict[str, Any], run_dir: Path, log) -> dict[str, Any] | None:
-    """Collect, label and train for ``rounds`` rounds (module docstring); returns the final evaluation entry."""
+def run_distillation(cfg: dict[str, Any], run_dir: Path, log, teacher=None) -> dict[str, Any] | None:
+    """Collect, label and train for ``rounds`` rounds (module docstring); returns the final evaluation entry.
+    ``teacher``: :func:`load_teacher`'s result when the caller has read it already (else it is read here)."""
+    from .agents.arena import last_line
     from .checkpoint import FINAL, LAST
-    from .evaluate import last_line
 
     t0 = time.monotonic()
     deadline = t0 + float(cfg["time_limit_s"]) if cfg["time_limit_s"] else float("inf")
     torch.manual_seed(int(cfg["seed"]))
     rng = np.random.default_rng(int(cfg["seed"]))
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
-    teacher, teacher_cfg, _ = load_teacher(cfg["teacher"])
+    teacher, teacher_cfg, _ = teacher if teacher is not None else load_teacher(cfg["teacher"])
     k = int(cfg["model"]["danger_planes"])
     student, model_cfg = make_student(teacher, teacher_cfg, k)
     optimizer = torch.optim.Adam(student.parameters(), lr=float(cfg["lr"]))
@@ -352,35 +354,27 @@ def hydra_main(dcfg: DictConfig) -> None:
         from .models.actor_critic import model_options
 
         model_options({"danger_planes": cfg["model"]["danger_planes"]})
-        _, _, teacher_opp = load_teacher(cfg["teacher"])
-        cfg["opp"] = cfg.get("opp") or teacher_opp or "static"
+        teacher = load_teacher(cfg["teacher"])  # read once: validated here, used by run_distillation
+        cfg["opp"] = cfg.get("opp") or teacher[2] or "static"
         from .agents import opponent_id
 
         opponent_id(cfg["opp"])
     except Exception as e:
-        from .train import _remove_if_empty
-
-        _remove_if_empty(run_dir)  # undo Hydra's early mkdir: a bad config writes nothing
+        remove_if_empty(run_dir)  # undo Hydra's early mkdir: a bad config writes nothing
         print(f"pomrl.distill: error: {' '.join(str(e).split())}", file=sys.stderr)
         sys.exit(2)
     cmd = shlex.join(["python", "-m", "pomrl.distill", *HydraConfig.get().overrides.task])
     header = f"# pomrl.distill config (resolved); command: {cmd}\n"
     (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(cfg))
-    from .train import _Tee
-
     with open(run_dir / "distill.log", "a") as f:
-        stream = _Tee(sys.stderr, f)
+        stream = Tee(sys.stderr, f)
         print(f"pomrl.distill: teacher {cfg['teacher']} vs {cfg['opp']}; run dir {run_dir}", file=stream, flush=True)
-        run_distillation(cfg, run_dir, stream)
+        run_distillation(cfg, run_dir, stream, teacher)
 
 
 def main() -> None:
     """Command-line entry: the group-choice check, then Hydra."""
-    try:
-        check_group_choices(sys.argv[1:], "distill")
-    except ConfigError as e:
-        print(f"pomrl.distill: error: {e}", file=sys.stderr)
-        sys.exit(2)
+    check_choices_or_exit(sys.argv[1:], "distill", prog="pomrl.distill")
     hydra_main()
 
 

@@ -7,9 +7,11 @@ in seat ``g % 2``; its board comes from stream ``3g`` and seat ``k``'s agent dra
 give the same games there and here). Prints the counts and, as its last line, exactly
 ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)``; writes ``eval.json`` into the Hydra run directory.
 
-Agents come from the registry :mod:`pomrl.agents.registry` (:func:`make_agent` ``(name, cfg) -> Agent``,
-:func:`register_agent`; re-exported here): ``mcts`` (UCT with the ``demo`` group's parameters: ``demo.rollouts``,
-``demo.opponent_model``, ...), the built-in kinds of :data:`pomrl.agents.OPPONENTS` and ``checkpoint``.
+Matches and their summaries come from the library module :mod:`pomrl.agents.arena` (:func:`play_match`,
+:func:`summarize`, :func:`last_line`), agents from the registry :mod:`pomrl.agents.registry` (:func:`make_agent`
+``(name, cfg) -> Agent``, :func:`register_agent`); both re-exported here. The agents: ``mcts`` (UCT with the
+``demo`` group's parameters: ``demo.rollouts``, ``demo.opponent_model``, ...), the built-in kinds of
+:data:`pomrl.agents.OPPONENTS` and ``checkpoint``.
 An agent that also has ``play_games(opp_name, games, seed, start_mode, tie_mode, log_every, log)`` (the
 ``checkpoint`` agent) plays all games against a built-in opponent at once, in lockstep (one batched network
 forward per step), with the same per-game streams and so the same games as :func:`play_match`.
@@ -18,194 +20,19 @@ forward per step), with the same per-game streams and so the same games as :func
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from .agents.arena import died_by_own_hand, killed_by, last_line, mean_ci95, play_match, summarize
 from .agents.registry import AGENTS, PLUGINS, Agent, AgentFactory, BuiltinAgent, MCTSAgent, make_agent, register_agent
-from .config import CONF_DIR, ConfigError, check_group_choices, check_renamed
+from .cli import check_choices_or_exit, fail
+from .config import CONF_DIR, check_renamed
 
 __all__ = ["AGENTS", "PLUGINS", "Agent", "AgentFactory", "BuiltinAgent", "MCTSAgent", "make_agent", "register_agent"]
 __all__ += ["CONF_DIR", "evaluate", "play_match", "summarize", "last_line", "mean_ci95", "main"]
-
-
-def new_match_result(games: int) -> dict[str, np.ndarray]:
-    """The per-game arrays of a :func:`play_match` result, zeroed (seats ``g % 2``)."""
-    return {
-        "outcome": np.zeros(games, dtype=np.int8),
-        "timeout": np.zeros(games, dtype=np.bool_),
-        "length": np.zeros(games, dtype=np.int64),
-        "reward": np.zeros(games, dtype=np.float32),
-        "seat": (np.arange(games) % 2).astype(np.int64),
-        "agent_suicide": np.zeros(games, dtype=np.bool_),
-        "opp_suicide": np.zeros(games, dtype=np.bool_),
-        "agent_kill": np.zeros(games, dtype=np.bool_),
-    }
-
-
-def record_game_end(
-    out: dict[str, np.ndarray], g: int, s: np.ndarray, prev: np.ndarray, a0: int, a1: int, seat: int, tie_mode: int
-) -> None:
-    """Write game ``g``'s entries of ``out`` from its final state ``s``, the state ``prev`` before the last step
-    and that step's actions ``a0, a1``; the agent played ``seat``, ``tie_mode`` is the mode's id."""
-    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, OFF_STEP
-    from .sim.core import reward
-
-    me = s[OFF_AGENTS + seat * AGENT_FIELDS + A_ALIVE] != 0
-    other = s[OFF_AGENTS + (1 - seat) * AGENT_FIELDS + A_ALIVE] != 0
-    out["outcome"][g] = 1 if me and not other else (-1 if other and not me else 0)
-    out["timeout"][g] = me and other
-    out["length"][g] = s[OFF_STEP]
-    out["reward"][g] = reward(s, seat, tie_mode)
-    if not me:
-        out["agent_suicide"][g] = died_by_own_hand(prev, a0, a1, seat)
-    if not other:
-        out["opp_suicide"][g] = died_by_own_hand(prev, a0, a1, 1 - seat)
-        out["agent_kill"][g] = killed_by(prev, a0, a1, seat)
-
-
-def play_match(
-    agent: Agent,
-    opp: Agent,
-    games: int,
-    seed: int,
-    start_mode: str,
-    tie_mode: str,
-    log_every: int = 0,
-    log: Callable[[str], None] | None = None,
-) -> dict[str, np.ndarray]:
-    """Play the games (see the module docstring). Returns arrays of length ``games`` from the agent's side:
-    ``outcome`` (1 win, -1 loss, 0 tie), ``timeout`` (tie at step 800, both alive), ``length``, ``reward``
-    (final reward under ``tie_mode``), ``seat``, ``agent_suicide`` / ``opp_suicide`` (that player died by its own
-    hand, see :func:`died_by_own_hand`), ``agent_kill`` (the opponent died by the agent's bombs, see
-    :func:`killed_by`); plus ``agent_time_s`` / ``agent_moves`` (float / int totals)."""
-    from .sim.constants import A_ALIVE, AGENT_FIELDS, OFF_AGENTS, start_mode_id, tie_mode_id
-    from .sim.core import is_done, new_state, new_workspace, step_ws
-    from .sim.generate import reset
-    from .sim.rng import make_rngs
-
-    sm, tm = start_mode_id(start_mode), tie_mode_id(tie_mode)
-    if int(games) < 1:
-        raise ValueError(f"games: expected an integer >= 1, got {games!r}")
-    rngs = make_rngs(seed, 3 * games)
-    s, ws = new_state(), new_workspace()
-    out = new_match_result(games)
-    prev = new_state()
-    agent_time, agent_moves = 0.0, 0
-    for g in range(games):
-        seat = g % 2
-        reset(s, rngs[3 * g], sm)
-        agent.reset(seat, rngs[3 * g + 1 + seat])
-        opp.reset(1 - seat, rngs[3 * g + 2 - seat])
-        players = (agent, opp) if seat == 0 else (opp, agent)
-        while not is_done(s):
-            acts = [0, 0]
-            for p in (0, 1):
-                if s[OFF_AGENTS + p * AGENT_FIELDS + A_ALIVE] != 0:
-                    if p == seat:
-                        t0 = time.perf_counter()
-                        acts[p] = players[p].act(s)
-                        agent_time += time.perf_counter() - t0
-                        agent_moves += 1
-                    else:
-                        acts[p] = players[p].act(s)
-            prev[:] = s
-            step_ws(s, acts[0], acts[1], ws)
-        record_game_end(out, g, s, prev, acts[0], acts[1], seat, tm)
-        if log is not None and log_every and (g + 1) % log_every == 0:
-            log(progress_line(out, g + 1, games, agent_time, agent_moves))
-    out["agent_time_s"] = np.float64(agent_time)
-    out["agent_moves"] = np.int64(agent_moves)
-    return out
-
-
-def progress_line(out: dict[str, np.ndarray], done: int, games: int, agent_time: float, agent_moves: int) -> str:
-    """``[done/games] W/L/T = ..., mean reward ..., ms/move`` over the games finished so far (``out["length"] >
-    0`` marks them: every game lasts at least one step)."""
-    fin = out["length"] > 0
-    o = out["outcome"][fin]
-    return (
-        f"[{done}/{games}] W/L/T = {(o == 1).sum()}/{(o == -1).sum()}/{(o == 0).sum()}, "
-        f"mean reward {out['reward'][fin].mean():.3f}, {agent_time / max(agent_moves, 1) * 1e3:.2f} ms/move"
-    )
-
-
-def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
-    """Would ``seat`` also die in the step ``prev -> (a0, a1)`` if the other player's bombs were not there?
-    True: it was killed by its own bombs or walked into standing flames (a suicide). The env's rule
-    (:func:`pomrl.envs.games.is_suicide`), so evaluation and training count suicides alike."""
-    from .envs.games import is_suicide
-    from .sim.core import new_state, new_workspace
-
-    prev = np.ascontiguousarray(prev, dtype=np.int16)
-    return bool(is_suicide(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
-
-
-def killed_by(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
-    """The other player died in the step ``prev -> (a0, a1)``: would it have survived without ``seat``'s bombs?
-    (a kill by ``seat``). The env's rule (:func:`pomrl.envs.games.is_kill`, the mirror of the suicide rule)."""
-    from .envs.games import is_kill
-    from .sim.core import new_state, new_workspace
-
-    prev = np.ascontiguousarray(prev, dtype=np.int16)
-    return bool(is_kill(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
-
-
-def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:
-    """Mean and its normal-approximation 95% interval (mean +- 1.96 * sample std / sqrt(n))."""
-    x = np.asarray(x, dtype=np.float64)
-    m = float(x.mean())
-    if x.size < 2:
-        return m, m, m
-    h = 1.96 * float(x.std(ddof=1)) / math.sqrt(x.size)
-    return m, m - h, m + h
-
-
-def summarize(res: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Counts (wins, losses, ties split into double deaths and timeouts, per seat; the agent's suicides and
-    kills, also in double deaths), mean reward and its CI, mean length."""
-    o, t, seat = res["outcome"], res["timeout"], res["seat"]
-    m, lo, hi = mean_ci95(res["reward"])
-    by_seat = {}
-    for k in (0, 1):
-        ok = o[seat == k]
-        by_seat[str(k)] = {"games": int(ok.size), "W": int((ok == 1).sum()), "L": int((ok == -1).sum())}
-        by_seat[str(k)]["T"] = int((ok == 0).sum())
-    moves = int(res["agent_moves"])
-    return {
-        "games": int(o.size),
-        "W": int((o == 1).sum()),
-        "L": int((o == -1).sum()),
-        "T": int((o == 0).sum()),
-        "tie_double_death": int(((o == 0) & ~t).sum()),
-        "tie_timeout": int(((o == 0) & t).sum()),
-        "L_by_suicide": int(((o == -1) & res["agent_suicide"]).sum()),
-        "W_by_opp_suicide": int(((o == 1) & res["opp_suicide"]).sum()),
-        "suicides": int(res["agent_suicide"].sum()),
-        "kills": int(res["agent_kill"].sum()),
-        "W_by_kill": int(((o == 1) & res["agent_kill"]).sum()),
-        "mean_reward": m,
-        "ci95": [lo, hi],
-        "mean_length": float(res["length"].mean()),
-        "by_seat": by_seat,
-        "agent_ms_per_move": float(res["agent_time_s"]) / max(moves, 1) * 1e3,
-        "agent_moves": moves,
-    }
-
-
-def last_line(summary: dict[str, Any], prefix: str = "eval") -> str:
-    """The contract's final line: ``eval: W/L/T = w/l/t, mean reward R (95% CI lo..hi)`` (another ``prefix``,
-    e.g. ``eval (sample)``, for the lines before it)."""
-    lo, hi = summary["ci95"]
-    return (
-        f"{prefix}: W/L/T = {summary['W']}/{summary['L']}/{summary['T']}, "
-        f"mean reward {summary['mean_reward']:.3f} (95% CI {lo:.3f}..{hi:.3f})"
-    )
+__all__ += ["died_by_own_hand", "killed_by"]  # the match and summary library, :mod:`pomrl.agents.arena`
 
 
 def _warm_up(agent: Agent, opp: Agent, start_mode: str) -> None:
@@ -295,26 +122,12 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
     return report
 
 
-def _fail(msg: str) -> None:
-    print(f"error: {msg}", file=sys.stderr, flush=True)
-    sys.exit(2)
-
-
-def _check_group_choices(argv: list[str], config_name: str = "evaluate") -> None:
-    """One-line errors for unknown config group options and renamed keys (:func:`pomrl.config.check_group_choices`;
-    Hydra's own message spans several lines)."""
-    try:
-        check_group_choices(argv, config_name)
-    except ConfigError as e:
-        _fail(str(e))
-
-
 def main() -> None:
     """Entry point: validate the group choices, then run the Hydra app."""
     import hydra
     from hydra.core.hydra_config import HydraConfig
 
-    _check_group_choices(sys.argv[1:])
+    check_choices_or_exit(sys.argv[1:], "evaluate")
 
     @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
     def app(cfg) -> None:
@@ -322,7 +135,7 @@ def main() -> None:
             check_renamed(cfg, "evaluate")
             evaluate(cfg, HydraConfig.get().runtime.output_dir)
         except ValueError as e:
-            _fail(str(e))
+            fail(str(e))
 
     app()
 

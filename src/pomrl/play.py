@@ -31,8 +31,8 @@ from typing import Any, TextIO
 import numpy as np
 
 from .agents.registry import make_agent
+from .cli import check_choices_or_exit, fail
 from .config import CONF_DIR, check_renamed
-from .evaluate import _check_group_choices, _fail
 
 CLEAR = "\x1b[H\x1b[2J"
 
@@ -248,7 +248,7 @@ def main() -> None:
     """Entry point: validate the group choices, then run the Hydra app."""
     import hydra
 
-    _check_group_choices(sys.argv[1:], "play")
+    check_choices_or_exit(sys.argv[1:], "play")
 
     @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base="1.3")
     def app(cfg) -> None:
@@ -259,12 +259,12 @@ def main() -> None:
             else:
                 play(cfg)
         except ValueError as e:
-            _fail(str(e))
+            fail(str(e))
         except BrokenPipeError:  # the terminal view piped into `head` and the like: stop quietly
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             sys.exit(1)
         except OSError as e:  # an output path that cannot be written
-            _fail(f"{e.filename}: {e.strerror}" if e.filename else str(e))
+            fail(f"{e.filename}: {e.strerror}" if e.filename else str(e))
 
     app()
 

@@ -19,7 +19,8 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from .config import AUTO, CONF_DIR, ConfigError, check_renamed, normalise
+from .cli import Tee, check_choices_or_exit, remove_if_empty
+from .config import AUTO, CONF_DIR, check_renamed, normalise
 from .config import check_group_choices as _check_choices
 
 
@@ -67,16 +68,6 @@ def check_group_choices(argv: list[str]) -> None:
     _check_choices(argv, "config")
 
 
-def _remove_if_empty(run_dir: Path) -> None:
-    """Undo Hydra's early ``mkdir`` of the run directory (and of an empty ``runs/`` above it)."""
-    for d in (run_dir, run_dir.parent):
-        try:
-            if d.resolve() != Path.cwd().resolve() and d.is_dir() and not any(d.iterdir()):
-                d.rmdir()
-        except OSError:
-            return
-
-
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def hydra_main(dcfg: DictConfig) -> None:
     """The Hydra task: validate, then train in the run directory (see the module docstring)."""
@@ -100,7 +91,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         ckpt = check_resume(cfg["resume"], cfg) if cfg.get("resume") else None
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors
         if made_by_hydra:
-            _remove_if_empty(run_dir)
+            remove_if_empty(run_dir)
         msg = " ".join(str(e).split())
         print(f"pomrl.train: error: {msg}", file=sys.stderr)
         sys.exit(2)
@@ -111,7 +102,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     from .a3c.runner import run_training
 
     with open(run_dir / "train.log", "a") as log:  # the run's own log: every status line, also on stderr
-        stream = _Tee(sys.stderr, log)
+        stream = Tee(sys.stderr, log)
         result = run_training(cfg, run_dir, resume_ckpt=ckpt, stream=stream)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(
@@ -128,33 +119,9 @@ def hydra_main(dcfg: DictConfig) -> None:
         sys.exit(130)
 
 
-class _Tee:
-    """A text stream writing to the console (stderr) and the run's train.log."""
-
-    def __init__(self, console, log) -> None:
-        self.console, self.log = console, log
-        self.streams = (console, log)
-
-    def write(self, text: str) -> int:
-        for s in self.streams:
-            s.write(text)
-        return len(text)
-
-    def flush(self) -> None:
-        for s in self.streams:
-            s.flush()
-
-    def isatty(self) -> bool:
-        return self.console.isatty()
-
-
 def main() -> None:
     """Command-line entry: the group-choice check, then Hydra."""
-    try:
-        check_group_choices(sys.argv[1:])
-    except ConfigError as e:
-        print(f"pomrl.train: error: {e}", file=sys.stderr)
-        sys.exit(2)
+    check_choices_or_exit(sys.argv[1:], "config", prog="pomrl.train")
     hydra_main()
 
 

@@ -11,7 +11,7 @@ inverse CDF with the game's own random stream, so a seeded evaluation is reprodu
 step for every game still running, with play_match's per-game streams (game ``g``: board from stream ``3g``,
 the agent in seat ``g % 2`` draws from stream ``3g + 1 + seat``, the opponent from ``3g + 2 - seat``) and one
 feature tracker per game (:class:`pomrl.checkpoint.CheckpointPolicy` slots), so it gives game for game what
-:func:`pomrl.evaluate.play_match` gives with :class:`CheckpointAgent` one game at a time, much faster.
+:func:`pomrl.agents.arena.play_match` gives with :class:`CheckpointAgent` one game at a time, much faster.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ class CheckpointAgent:
         log_every: int = 0,
         log: Callable[[str], None] | None = None,
     ) -> dict[str, np.ndarray]:
-        """The games of :func:`pomrl.evaluate.play_match` against the built-in ``opp``, batched."""
+        """The games of :func:`pomrl.agents.arena.play_match` against the built-in ``opp``, batched."""
         res = play_policy_batched(
             self.policy, opp, games, seed, start_mode, tie_mode, sample=self.sample, log_every=log_every, log=log
         )
@@ -129,10 +129,10 @@ def play_policy_batched(
 ) -> dict[str, np.ndarray] | None:
     """Play ``games`` games of ``policy`` against the built-in agent ``opp`` in lockstep (module docstring).
 
-    Returns :func:`pomrl.evaluate.play_match`'s result dict (``agent_time_s``: the time in the batched forwards
+    Returns :func:`pomrl.agents.arena.play_match`'s result dict (``agent_time_s``: the time in the batched forwards
     and draws; ``agent_moves``: the agent's moves), or None when ``stop()`` (checked once per step) says so.
     """
-    from ..evaluate import new_match_result, progress_line, record_game_end
+    from ..agents.arena import new_match_result, progress_line, record_game_end
 
     if isinstance(games, bool) or int(games) < 1:
         raise ValueError(f"games: expected an integer >= 1, got {games!r}")
@@ -209,8 +209,8 @@ def evaluate_weights(
     stop: Callable[[], bool] | None = None,
 ) -> dict[str, dict[str, Any]] | None:
     """Evaluate the network ``model_cfg`` holding ``state_dict`` (copied first) with each policy mode: ``{mode:
-    pomrl.evaluate.summarize(...) + eval_s}``; None when ``stop()`` interrupted it."""
-    from ..evaluate import summarize
+    pomrl.agents.arena.summarize(...) + eval_s}``; None when ``stop()`` interrupted it."""
+    from ..agents.arena import summarize
 
     policy = policy_from_weights(state_dict, model_cfg)
     out = {}

@@ -216,7 +216,7 @@ class Metrics:
     def eval_row(self, counters: Mapping[str, float], results: Mapping[str, Mapping]) -> dict[str, float]:
         """The row of one evaluation: the cumulative counters (``frames, episodes, updates, wall_s`` from
         ``counters``; CPU time, group frames and episodes from here), ``eval/<mode>_<stat>`` for each mode of
-        ``results`` (``{mode: pomrl.evaluate.summarize(...)}``) and NaN elsewhere (plots skip those)."""
+        ``results`` (``{mode: pomrl.agents.arena.summarize(...)}``) and NaN elsewhere (plots skip those)."""
         row: dict[str, float] = dict.fromkeys(self.columns, math.nan)
         row.update({k: counters[k] for k in ("frames", "episodes", "updates")}, wall_s=round(counters["wall_s"], 3))
         row["cpu_s"] = round(self.cpu_s_before + sum(self.cpu_s.values()), 3)

@@ -616,7 +616,7 @@ def eval_summary_line(entry: dict[str, Any]) -> str:
 def eval_lines_of(entry: dict[str, Any]) -> list[str]:
     """The end-of-run report: the other modes first (``eval (sample): ...``), then the contract line ``eval: W/L/T =
     ...`` of the first of ``eval_modes`` (greedy by default; the recipe lists sample first, docs/training.md)."""
-    from ..evaluate import last_line
+    from ..agents.arena import last_line
 
     primary, *others = entry["modes"]
     return [last_line(entry[m], f"eval ({m})") for m in others] + [last_line(entry[primary], "eval")]
