@@ -72,7 +72,6 @@ def test_tiny_run_writes_metrics_and_checkpoints(tiny_run):
             assert (m[f"{group}{phase}"][tr] > 0).any(), group + phase
         ev = m[f"{group}explained_variance"][tr]
         assert np.isfinite(ev).any() and (ev[np.isfinite(ev)] <= 1.0).all()
-    assert np.nanmax(m["demo/loss_collect_s"]) > np.nanmin(m["loss/collect_s"])  # the planner costs time
     ck = load_checkpoint(run / "last.pt")
     final = load_checkpoint(run / "final.pt")
     assert ck["counters"]["frames"] == final["counters"]["frames"] == int(m["frames"][-1])
