@@ -204,9 +204,9 @@ class CheckpointPolicy:
         planes = new_planes(n)
         featurize_batch(states, trackers, seats, planes)
         if self.danger_planes:
-            from .features.danger import danger_planes
+            from .features.danger import with_danger_planes
 
-            planes = np.concatenate([planes, danger_planes(states, self.danger_planes)], axis=1)
+            planes = with_danger_planes(planes, states, self.danger_planes)
         data = {"observation": torch.from_numpy(planes)}
         if self.masked:
             mask = np.zeros((n, 6), dtype=np.bool_)

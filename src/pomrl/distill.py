@@ -171,11 +171,9 @@ class DaggerGames:
 
     def observation(self) -> np.ndarray:
         """The student's planes of the current states: the env's 28 and the danger planes."""
-        from .features.danger import danger_planes
+        from .features.danger import with_danger_planes
 
-        if not self.k:
-            return self.out.obs
-        return np.concatenate([self.out.obs, danger_planes(self.out.state, self.k)], axis=1)
+        return with_danger_planes(self.out.obs, self.out.state, self.k)
 
     def collect(self, n, teacher, student, student_share, keep_quiet, rng, deadline=float("inf")) -> dict[str, float]:
         """Play until ``n`` more states are kept (or the buffer is full, or the monotonic clock passes

@@ -48,3 +48,9 @@ def danger_planes(states: np.ndarray, k: int) -> np.ndarray:
     if k:
         danger_planes_batch(states, out)
     return out
+
+
+def with_danger_planes(planes: np.ndarray, states: np.ndarray, k: int) -> np.ndarray:
+    """The student's input: the env's ``planes`` [n, 28, 8, 8] followed by the ``k`` danger planes of ``states``
+    (``planes`` itself when ``k`` is 0)."""
+    return np.concatenate([planes, danger_planes(states, k)], axis=1) if k else planes
