@@ -63,9 +63,9 @@ distill: $(STAMP) ## teach a filtered policy to act without the filter: make dis
 	$(PY) -m pomrl.distill teacher=$(TEACHER) $(ARGS)
 
 UNFILTERED = runs/unfiltered_static_s$(or $(seed),0)
-unfiltered: $(STAMP) ## an agent that acts with no filter vs Static, ~32 min: filtered A3C (10 min), then 20 min of make distill
+unfiltered: $(STAMP) ## an agent that acts with no filter vs Static, ~57 min: filtered A3C (10 min), then 45 min of make distill
 	$(PY) -m pomrl.train variant=fast_static time_limit_s=600 $(OVR) hydra.run.dir=$(UNFILTERED)/teacher
-	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) hydra.run.dir=$(UNFILTERED)/student $(ARGS)
+	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) rounds=16 time_limit_s=2700 hydra.run.dir=$(UNFILTERED)/student $(ARGS)
 
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
