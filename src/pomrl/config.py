@@ -90,6 +90,12 @@ def check_group_choices(argv: Sequence[str], config_name: str = "config") -> Non
         key, value = arg.lstrip("+").split("=", 1)
         if key in renamed:
             raise ConfigError(f"{key}= is now {renamed[key]}= (the old key is gone)")
+        sections = _sections(config_name)
+        if not arg.startswith("+") and key in sections and not value.startswith("{"):
+            raise ConfigError(
+                f"{key} is a section of the {config_name} config, not a value: set one of its keys "
+                f"({', '.join(f'{key}.{k}=' for k in sections[key])})"
+            )
         if arg.startswith("+") or key not in GROUPS.get(config_name, ()) or "(" in value:
             continue
         options = group_options(key, dirs)
@@ -97,6 +103,17 @@ def check_group_choices(argv: Sequence[str], config_name: str = "config") -> Non
             if item not in options and item != "null":
                 what = "opponent" if key == "opp" else key
                 raise ConfigError(f"unknown {what} {item!r} ({key}=); expected one of {options}")
+
+
+def _sections(config_name: str) -> dict[str, list[str]]:
+    """The dict-valued top-level keys of the root ``config_name.yaml`` that are not config groups (e.g. distill's
+    ``model``), with their keys: ``section=value`` would replace a section with a value (Hydra's error spans lines)."""
+    path = CONF_DIR / f"{config_name}.yaml"
+    if not path.is_file():
+        return {}
+    root = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+    skip = {"defaults", "hydra", *GROUPS.get(config_name, ())}
+    return {k: list(v) for k, v in root.items() if isinstance(v, dict) and k not in skip}
 
 
 def check_renamed(cfg: Any, config_name: str = "config") -> None:

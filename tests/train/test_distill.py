@@ -183,6 +183,10 @@ def test_a_tiny_distillation_writes_its_run_and_evaluate_replays_its_games(tmp_p
         ([], "teacher=<run dir or checkpoint> is required"),
         (["teacher=T", "model.danger_planes=16"], "model.danger_planes must be an integer in 0..15"),
         (["teacher=T", "keep_quiet=2"], "keep_quiet must be a number in [0.0, 1.0]"),
+        (
+            ["teacher=T", "model=x"],
+            "model is a section of the distill config, not a value: set one of its keys (model.danger_planes=)",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
