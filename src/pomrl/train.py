@@ -1,8 +1,9 @@
 """Train A3C / PI-A3C: ``python -m pomrl.train [opp=static] [k=1] [rollouts=75] [seed=0] [key=value ...]``.
 
 Reads top to bottom: check the command line's config-group choices, let Hydra compose ``pomrl/conf/config.yaml``,
-validate the whole config (and the resumed run, with ``resume=<run dir>``) before any process starts or any
-file is written, write ``config.yaml`` into the run directory, run the Hogwild workers
+validate the whole config (and the resumed run, with ``resume=<run dir>``; with ``init=<run dir or .pt>`` the
+checkpoint whose network weights a fresh run starts from, e.g. a ``pomrl.distill`` student) before any process
+starts or any file is written, write ``config.yaml`` into the run directory, run the Hogwild workers
 (:func:`pomrl.a3c.runner.run_training`), report.
 
 Exit status: 0 finished, 1 a worker failed (its traceback is printed), 2 bad configuration (one line on stderr,
@@ -73,7 +74,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     """The Hydra task: validate, then train in the run directory (see the module docstring)."""
     from hydra.core.hydra_config import HydraConfig
 
-    from .a3c.config import check_resume, validate_train_config
+    from .a3c.config import check_init, check_resume, validate_train_config
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     made_by_hydra = not any(run_dir.iterdir())  # Hydra creates the run dir before calling us
@@ -89,6 +90,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         if cfg.get("resume") and made_by_hydra:
             raise ValueError(f"resume={cfg['resume']}: no such run directory")
         ckpt = check_resume(cfg["resume"], cfg) if cfg.get("resume") else None
+        init = check_init(cfg["init"], cfg) if cfg.get("init") and ckpt is None else None
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors
         if made_by_hydra:
             remove_if_empty(run_dir)
@@ -103,7 +105,7 @@ def hydra_main(dcfg: DictConfig) -> None:
 
     with open(run_dir / "train.log", "a") as log:  # the run's own log: every status line, also on stderr
         stream = Tee(sys.stderr, log)
-        result = run_training(cfg, run_dir, resume_ckpt=ckpt, stream=stream)
+        result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(
             f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "

@@ -40,6 +40,36 @@ def test_check_env_specs_single_game_fixed_seat():
     check_env_specs(MiniPommermanEnv(num_envs=1, learner_seat=1, start_mode="reference", tie_mode="reference"))
 
 
+@pytest.mark.parametrize("k", [1, 10, 15])
+def test_check_env_specs_with_danger_planes(k):
+    env = MiniPommermanEnv(num_envs=3, opponent="random", seed=1, danger_planes=k)
+    assert env.observation_spec["observation"].shape == (3, 28 + k, 8, 8)
+    check_env_specs(env)
+
+
+def test_danger_planes_follow_the_28_planes_and_default_zero_is_unchanged():
+    """The planes after the 28 are pomrl.features.danger's of the same state; the first 28 (and every other key)
+    are those of the env without danger planes, step for step (same seed, same actions)."""
+    from pomrl.features.danger import danger_planes
+
+    actions = random_actions(4, 60, 4)
+    plain = play(MiniPommermanEnv(num_envs=4, opponent="simple", seed=2), actions)
+    rich = play(MiniPommermanEnv(num_envs=4, opponent="simple", seed=2, danger_planes=10), actions)
+    assert plain["observation"].shape[-3] == 28 and rich["observation"].shape[-3] == 38
+    for key in ("observation", ("next", "observation")):
+        torch.testing.assert_close(rich[key][..., :28, :, :], plain[key], rtol=0, atol=0)
+        state = (rich["state"] if key == "observation" else rich["next", "state"]).reshape(-1, STATE_SIZE)
+        extra = torch.from_numpy(danger_planes(state.numpy(), 10)).reshape(*rich.shape, 10, 8, 8)
+        torch.testing.assert_close(rich[key][..., 28:, :, :], extra, rtol=0, atol=0)
+    assert rich["observation"][..., 28:, :, :].any()  # bombs were laid: some cell was deadly
+    for key in plain.keys(True, True):
+        if "observation" not in key:
+            assert torch.equal(rich[key], plain[key]), key
+    with pytest.raises(ValueError, match="danger_planes"):
+        MiniPommermanEnv(danger_planes=16)
+    assert make_env({"danger_planes": 2}).reset()["observation"].shape == (1, 30, 8, 8)
+
+
 @pytest.mark.parametrize("B", [1, 16])
 @pytest.mark.parametrize("opponent", OPPONENTS)
 def test_random_rollouts(opponent, B):

@@ -168,6 +168,17 @@ def test_a_run_saved_with_algo_rollout_resumes_as_algo_collect():
     assert config_differences(upgrade_saved_config(old), cfg) == []
 
 
+def test_a_run_saved_before_init_and_env_danger_planes_resumes():
+    from pomrl.a3c.config import upgrade_saved_config
+
+    cfg = compose_cfg()
+    old = copy.deepcopy(cfg)
+    del old["init"], old["env"]["danger_planes"]
+    assert config_differences(old, cfg) == ["env.danger_planes", "init"]
+    assert config_differences(upgrade_saved_config(old), cfg) == []
+    assert "danger_planes" not in old["env"]  # the saved config itself is left as it was
+
+
 def test_impossible_worker_counts_are_refused_unless_oversubscription_is_allowed():
     from pomrl.a3c.config import WORKER_RSS_GB, check_worker_memory, total_memory_bytes
 

@@ -68,15 +68,14 @@ def test_a_fresh_bomb_shows_in_the_plane_of_the_step_it_explodes():
     assert not planes[life + 2 :].any()
 
 
-def test_the_model_reads_the_danger_planes_and_training_refuses_them():
+def test_the_model_reads_the_danger_planes_and_training_accepts_them():
     model = make_actor_critic({"danger_planes": 3, "compute_dtype": "float32"})
     td = model.get_policy_operator()(_td(torch.zeros(2, 31, 8, 8)))
     assert td["logits"].shape == (2, 6)
     for bad in (16, -1, True, 1.5):
         with pytest.raises(ValueError, match="danger_planes"):
             model_options({"danger_planes": bad})
-    with pytest.raises(ValueError, match="danger_planes > 0"):
-        validate_train_config(compose_cfg("model.danger_planes=2"))
+    validate_train_config(compose_cfg("model.danger_planes=2"))  # the training env emits them (test_finetune.py)
 
 
 def _td(obs):

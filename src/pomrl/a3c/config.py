@@ -202,6 +202,8 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     if algo.get("collect") not in COLLECT_MODES:
         raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
     _check_model(cfg["model"])
+    _check_danger_planes(cfg)
+    _check_init_key(cfg)
 
     backend = cfg["logger"].get("backend")
     if backend not in LOGGERS:
@@ -241,8 +243,7 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
 
 def _check_model(model: Mapping[str, Any]) -> None:
     """The model options (:func:`pomrl.models.model_options`) that training can build: not ``action_filter:
-    learned`` (an acting filter) and not ``danger_planes`` (the training env emits the paper's 28 planes; the
-    danger planes are read by students of ``pomrl.distill``)."""
+    learned`` (an acting filter)."""
     opts = model_options(model)
     if opts["action_filter"] == "learned":
         raise ValueError(
@@ -250,11 +251,71 @@ def _check_model(model: Mapping[str, Any]) -> None:
             "safe or none, model.safety_net=true and algo.safety_net_coeff > 0, and evaluate with "
             "eval_action_filter=learned"
         )
-    if opts["danger_planes"]:
+
+
+def _check_danger_planes(cfg: Mapping[str, Any]) -> None:
+    """``env.danger_planes`` (the planes the training env emits after the 28; missing: the model's) must be the
+    model's ``model.danger_planes`` (the network reads 28 + K planes)."""
+    k = model_options(cfg["model"])["danger_planes"]
+    env_k = cfg["env"].get("danger_planes", k)
+    if env_k != k:
         raise ValueError(
-            "model.danger_planes > 0: the training env emits the paper's 28 planes; danger planes are for "
-            "students of python -m pomrl.distill"
+            f"env.danger_planes={env_k!r} but model.danger_planes={k}: the training env must emit the planes the "
+            "model reads (leave env.danger_planes at its default, ${model.danger_planes})"
         )
+
+
+#: the value of ``init`` in a preset that needs one (``variant=fast_finetune``): the command line must give it
+#: (Hydra's ``???`` cannot mark it: merging ``???`` over the root's ``null`` keeps the ``null``)
+INIT_REQUIRED = "required"
+#: model options an ``init`` checkpoint may hold other values of: the trunk's arithmetic (the weights are float32
+#: either way); every other option (the layers, the input planes, the filter, the masks) must be the run's
+INIT_FREE_MODEL_OPTIONS = ("compute_dtype",)
+
+
+def _check_init_key(cfg: Mapping[str, Any]) -> None:
+    """``init``: null, or a non-empty path (:data:`INIT_REQUIRED`, a preset's required value left unset: one line
+    naming it)."""
+    init = cfg.get("init")
+    if init == INIT_REQUIRED:
+        raise ValueError(
+            "init=<checkpoint> is required here: the run dir or .pt whose network this run fine-tunes (e.g. "
+            "init=models/a3c_distilled_static.pt)"
+        )
+    if init is not None and (not isinstance(init, str) or not init.strip()):
+        raise ValueError(f"init must be null or a checkpoint path (a run dir or .pt), got {init!r}")
+
+
+def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The checkpoint of ``init=`` (a train or distill run directory: its ``final.pt``, else ``last.pt``; a shipped
+    ``models/<name>.pt``; any checkpoint file: :func:`pomrl.checkpoint.find_checkpoint`), checked against the run
+    config ``cfg``: its model options must be the run's (but :data:`INIT_FREE_MODEL_OPTIONS`) and its weights
+    must load into the run's network. Returns the checkpoint (its ``path`` added); ValueError (one line) when it
+    is missing, unreadable or another network."""
+    from ..checkpoint import KINDS, find_checkpoint, load_checkpoint
+    from ..models import make_actor_critic
+
+    try:
+        path = find_checkpoint(init)
+        data = load_checkpoint(path, kinds=tuple(KINDS))
+        theirs = model_options(data["config"].get("model", {}))
+    except ValueError as e:
+        raise ValueError(f"init: {e}") from None
+    ours = model_options(cfg["model"])
+    diffs = [k for k in sorted(ours) if k not in INIT_FREE_MODEL_OPTIONS and theirs[k] != ours[k]]
+    if diffs:
+        key = diffs[0]
+        more = f" (and {len(diffs) - 1} more)" if len(diffs) > 1 else ""
+        raise ValueError(
+            f"init={init}: the checkpoint's network has model.{key}={theirs[key]!r}, this run's "
+            f"model.{key}={ours[key]!r}{more}: set model.{key}={theirs[key]!r}"
+        )
+    try:
+        make_actor_critic(cfg["model"]).load_state_dict(data["model"])
+    except RuntimeError as e:
+        raise ValueError(f"init={init}: its weights do not fit the run's network: {str(e).splitlines()[0]}") from None
+    data["path"] = str(path)
+    return data
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
@@ -302,9 +363,16 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], pre
 
 
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
-    """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``), so a run saved
-    before a rename resumes."""
+    """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
+    added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
+    0 before training read danger planes), so a run saved before a rename or an addition resumes."""
     saved = dict(saved)
+    saved.setdefault("init", None)
+    env = saved.get("env")
+    if isinstance(env, Mapping) and "danger_planes" not in env:
+        model = saved.get("model")
+        k = model.get("danger_planes", 0) if isinstance(model, Mapping) else 0
+        saved["env"] = {**env, "danger_planes": k}
     algo = saved.get("algo")
     if isinstance(algo, Mapping) and "rollout" in algo and "collect" not in algo:
         algo = dict(algo)

@@ -23,8 +23,10 @@ value over the whole board (time k/800, ammo and blast k/10, kick 0/1, empty slo
 code each. Decoding divides the code by the plane's scale in float64 and rounds to float32, which is exactly what
 the featurizer computes (``min(x, cap) / scale`` in float64, stored as float32). 28x8x8 float32 planes take
 7,168 bytes; an entry takes 960 + 26 (planes) + 8 (action) bytes, + 6 with ``model.masked_actions``, + 48 with a
-soft imitation target (visits and values) = 994 to 1,048 bytes. A write whose observations do not pack exactly
-(a change to the features) raises a ValueError naming the plane.
+soft imitation target (visits and values) = 994 to 1,048 bytes. The danger planes of a ``model.danger_planes``
+network (:mod:`pomrl.features.danger`, after the 28) are 0 / 1 per cell: one ``uint8`` per cell and plane, 64 bytes
+per plane. A write whose observations do not pack exactly (a change to the features) raises a ValueError naming
+the plane.
 
 The buffer is not saved in checkpoints: a resumed run starts with an empty buffer and refills it as the
 demonstrators play.
@@ -142,7 +144,8 @@ class DemoReplay:
 
     Args: ``size`` (entries), ``batch_size`` (pairs per replay minibatch), ``coeff`` and ``anneal_frames`` (the
     weight schedule, :func:`replay_weight`), ``soft`` (also keep ``mcts_visits`` / ``mcts_values``, for a soft
-    imitation target), ``masked`` (also keep ``action_mask``, for a masked policy).
+    imitation target), ``masked`` (also keep ``action_mask``, for a masked policy), ``danger_planes`` (the
+    observations carry that many danger planes after the 28, for a ``model.danger_planes`` network).
     """
 
     def __init__(
@@ -154,6 +157,7 @@ class DemoReplay:
         anneal_frames: int = 0,
         soft: bool = False,
         masked: bool = False,
+        danger_planes: int = 0,
     ) -> None:
         from torchrl.data import TensorDictReplayBuffer, TensorStorage
         from torchrl.data.replay_buffers import RandomSampler
@@ -167,12 +171,15 @@ class DemoReplay:
             "consts": torch.zeros(size, NUM_PLANES - CELL_PLANES, dtype=torch.int16),
             "expert_action": torch.zeros(size, dtype=torch.int64),
         }
+        self.danger_planes = int(danger_planes)
+        if self.danger_planes:
+            fields["danger"] = torch.zeros(size, self.danger_planes, N, N, dtype=torch.uint8)
         if masked:
             fields["action_mask"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.bool)
         if soft:
             fields["mcts_visits"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.float32)
             fields["mcts_values"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.float32)
-        self.keys = [k for k in fields if k not in ("cells", "consts")]
+        self.keys = [k for k in fields if k not in ("cells", "consts", "danger")]
         storage = TensorStorage(TensorDict(fields, batch_size=[size]).share_memory_())
         self.buffer = TensorDictReplayBuffer(
             storage=storage, sampler=RandomSampler(), batch_size=self.batch_size, shared=True
@@ -203,8 +210,18 @@ class DemoReplay:
         if rows.numel() == 0:
             return 0
         rows = rows[-self.size :]
-        cells, consts = pack_observations(rows.get("observation"))
+        obs = rows.get("observation")
+        if obs.shape[1] != NUM_PLANES + self.danger_planes:
+            raise ValueError(
+                f"demo replay: expected {NUM_PLANES} + {self.danger_planes} danger planes, got {obs.shape[1]} planes"
+            )
+        cells, consts = pack_observations(obs[:, :NUM_PLANES])
         data = {"cells": cells, "consts": consts}
+        if self.danger_planes:
+            danger = obs[:, NUM_PLANES:]
+            if not ((danger == 0) | (danger == 1)).all():
+                raise ValueError("demo replay: the danger planes must be 0 / 1 (pomrl.features.danger)")
+            data["danger"] = danger.to(torch.uint8)
         for key in self.keys:
             data[key] = rows.get(key)
         self.buffer.extend(TensorDict(data, batch_size=[rows.numel()]))
@@ -216,7 +233,10 @@ class DemoReplay:
         if len(self.buffer) == 0:
             return None
         s = self.buffer.sample(batch_size or self.batch_size)
-        out = {"observation": unpack_observations(s.get("cells"), s.get("consts"))}
+        obs = unpack_observations(s.get("cells"), s.get("consts"))
+        if self.danger_planes:
+            obs = torch.cat([obs, s.get("danger").to(torch.float32)], dim=1)
+        out = {"observation": obs}
         for key in self.keys:
             out[key] = s.get(key)
         return TensorDict(out, batch_size=s.batch_size)
@@ -241,4 +261,5 @@ def make_demo_replay(cfg: Mapping[str, Any]) -> DemoReplay | None:
         anneal_frames=opts["demo_replay_anneal_frames"],
         soft=algo.get("imitation_target", "action") != "action",
         masked=bool(cfg["model"].get("masked_actions", False)),
+        danger_planes=int(cfg["model"].get("danger_planes", 0) or 0),
     )

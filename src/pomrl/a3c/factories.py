@@ -22,10 +22,13 @@ def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:
     """A :class:`pomrl.envs.MiniPommermanEnv` with ``num_envs`` games against ``cfg.opp`` (env options from
     ``cfg.env``). The research options switch on the env keys they read: ``model.action_filter: safe`` ->
     ``safe_mask`` (so does ``algo.safety_coeff > 0``, :func:`needs_safe_mask`), ``demo.opponent_model: learned`` ->
-    ``opponent_action``."""
+    ``opponent_action``. The observation carries ``env.danger_planes`` danger planes after the 28 (the config's
+    default: ``model.danger_planes``; the model's when the env config has no such key)."""
     from ..envs import make_env
 
     extra = {}
+    if "danger_planes" not in cfg["env"]:
+        extra["danger_planes"] = int(cfg.get("model", {}).get("danger_planes", 0) or 0)
     if needs_safe_mask(cfg):
         extra["safe_mask"] = True
     if cfg.get("demo", {}).get("opponent_model", "random") == "learned":
@@ -54,7 +57,8 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
     if demo.get("rollout_policy", "random") == "network":
         from ..mcts.demonstrator import make_network_rollout_policy
 
-        rollout_policy = make_network_rollout_policy(model.get_policy_operator())
+        k = int(cfg.get("model", {}).get("danger_planes", 0) or 0)
+        rollout_policy = make_network_rollout_policy(model.get_policy_operator(), danger_planes=k)
     return UCTDemonstrator(
         rollouts=int(demo["rollouts"]),
         depth=int(demo["depth"]),

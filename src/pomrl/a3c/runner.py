@@ -158,18 +158,33 @@ def run_training(
     run_dir: str | Path,
     *,
     resume_ckpt: dict[str, Any] | None = None,
+    init_ckpt: dict[str, Any] | None = None,
     env_factory: Callable = make_worker_env,
     demo_factory: Callable = make_demonstrator,
     stream=None,
 ) -> RunResult:
     """Run (or continue, with ``resume_ckpt``) one A3C / PI-A3C training in ``run_dir``; see the module docstring.
 
-    ``cfg`` is the resolved, validated train config (a plain dict). Returns a :class:`RunResult`.
+    ``cfg`` is the resolved, validated train config (a plain dict). A fresh run with ``cfg["init"]`` set starts
+    from that checkpoint's network weights (``init_ckpt``: :func:`pomrl.a3c.config.check_init`'s result when the
+    caller has read it already, else it is read here; ignored on a resume, whose weights are the run's own).
+    Returns a :class:`RunResult`.
     """
     stream = stream if stream is not None else sys.stderr
     run_dir = Path(run_dir)
     torch.set_num_threads(1)
-    model, optimizer, start = _make_model(cfg, resume_ckpt)
+    if resume_ckpt is None and init_ckpt is None and cfg.get("init"):
+        from .config import check_init
+
+        init_ckpt = check_init(cfg["init"], cfg)
+    if resume_ckpt is None and init_ckpt is not None:
+        print(
+            f"pomrl.train: init: the network's weights from {init_ckpt.get('path', cfg.get('init'))} "
+            "(every layer it holds, policy and value heads); fresh optimiser and counters",
+            file=stream,
+            flush=True,
+        )
+    model, optimizer, start = _make_model(cfg, resume_ckpt, None if resume_ckpt is not None else init_ckpt)
     segment = int(start["segment"]) + 1  # this run is the checkpoint's next segment (0 for a fresh run)
     pool = _make_pool(cfg, start, segment, env_factory, demo_factory)
     sinks = _make_sinks(cfg, run_dir, model, start)
@@ -187,9 +202,12 @@ def run_training(
     return run.finish()
 
 
-def _make_model(cfg: dict[str, Any], resume_ckpt: dict[str, Any] | None) -> tuple[nn.Module, SharedAdam, dict]:
+def _make_model(
+    cfg: dict[str, Any], resume_ckpt: dict[str, Any] | None, init_ckpt: dict[str, Any] | None = None
+) -> tuple[nn.Module, SharedAdam, dict]:
     """The shared model and its shared Adam, restored from ``resume_ckpt`` (weights, optimiser state, the parent's
-    torch RNG state) when given, and the counters the run starts from (zeros, or the checkpoint's)."""
+    torch RNG state) when given, else with ``init_ckpt``'s weights (``init=``: only the network; a fresh Adam),
+    and the counters the run starts from (zeros, or the resumed checkpoint's)."""
     algo = cfg["algo"]
     # the config's sizes, as checkpoint loading builds it (the parent builds no env: an env factory that fails
     # fails in a worker, with its traceback); each worker sizes its copy from its env's specs and checks it
@@ -198,6 +216,8 @@ def _make_model(cfg: dict[str, Any], resume_ckpt: dict[str, Any] | None) -> tupl
     if resume_ckpt is not None:
         model.load_state_dict(resume_ckpt["model"])
         start.update(resume_ckpt["counters"])
+    elif init_ckpt is not None:
+        model.load_state_dict(init_ckpt["model"])
     model.share_memory()
     optimizer = SharedAdam(
         model.parameters(), lr=float(algo["lr"]), eps=float(algo["adam_eps"]), weight_decay=float(algo["weight_decay"])

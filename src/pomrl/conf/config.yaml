@@ -24,6 +24,8 @@ total_frames: 2000000     # stop after this many env frames, all workers and gam
 time_limit_s: 0           # stop after this wall time in seconds, resumed time included (0 = no limit)
 resume: null              # a run directory: continue it (last.pt; counters go on, metrics.csv is appended); auto (in a
                           # sweep: make sweep RESUME=...): continue this job's own dir, skip it if its budget is spent
+init: null                # start from this checkpoint's network weights (a run dir or .pt, e.g. a pomrl.distill student:
+                          # models/a3c_distilled_static.pt); fresh optimiser and counters; null = fresh weights
 stats_window: 100         # episodes per group (train/, demo/) behind the windowed reward and rates
 log_every_s: 10           # seconds between metrics.csv rows (and status lines)
 checkpoint_every_s: 120   # seconds between last.pt writes (and one at the end; final.pt at a clean end)
@@ -39,6 +41,7 @@ allow_oversubscribe: false  # start even when workers x ~0.5 GB each exceeds thi
 env:
   num_envs: 32            # games per worker (overrides pomrl/conf/env's 16): 32 x t_max 10 = 320-frame updates, the
                           # fastest shape measured on 2 cores (docs/training.md); paper: 1 game per worker
+  danger_planes: ${model.danger_planes}  # the env emits the danger planes the model reads (28 + K planes)
 
 hydra:
   run:

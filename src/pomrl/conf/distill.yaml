@@ -22,6 +22,8 @@ num_envs: 256             # games played at once while collecting
 time_limit_s: 1200        # stop after this wall time in seconds (20 min, as measured; the current round ends early), 0 = no limit
 model:
   danger_planes: 10       # the student's extra input planes (pomrl.features.danger); 0 = the teacher's 28 planes
+env:
+  danger_planes: ${model.danger_planes}  # the student's observations carry them (as the training env's, env.danger_planes)
 eval_games: 200           # games of the final evaluation (eval.json), vs the opponent, in the env mode; 0 = none
 eval_seed: 0              # seed of the evaluation games (the collected games never use its streams)
 eval_modes: [sample, greedy]  # policies evaluated; the first gives the eval: line

@@ -11,6 +11,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from ..features.danger import DANGER_PLANES_MAX, with_danger_planes
 from ..features.planes import NUM_PLANES
 from ..sim.constants import NUM_ACTIONS, STATE_SIZE, N
 from .games import make_games, reset_games, seed_games, step_games
@@ -41,13 +42,17 @@ class MiniPommermanEnv(EnvBase):
             ``model.action_filter: safe``). Defaults to False.
         opponent_action (bool): also emit ``"opponent_action"`` (int64 ``[B]``): the action the opponent took in
             the step that led here (0 after a reset; the learned opponent model trains on it). Defaults to False.
+        danger_planes (int): ``K`` in ``0..15``: the observation carries ``28 + K`` planes, the 28 followed by the
+            ``K`` danger planes of the state (:func:`pomrl.features.danger.with_danger_planes`, what
+            ``model.danger_planes`` networks read, e.g. students of ``pomrl.distill``). Defaults to 0 (the paper's
+            28 planes).
 
     The learner plays the seat given by ``"seat"`` (agent id 0 or 1); the opponent plays the other seat and acts
     inside :meth:`_step`, on the same state as the learner (simultaneous moves). The observation is the 28 planes
-    of :mod:`pomrl.features` for the learner's seat; ``"state"`` is the compact int16 game state of
-    :mod:`pomrl.sim` (what a planner needs: stepping it with ``pomrl.sim.core.step`` and the two actions gives
-    the next ``"state"``). ``"action_mask"`` marks the actions that are not obviously pointless
-    (:func:`pomrl.features.action_mask`); the env accepts every action.
+    of :mod:`pomrl.features` for the learner's seat (then the ``danger_planes``, if any); ``"state"`` is the
+    compact int16 game state of :mod:`pomrl.sim` (what a planner needs: stepping it with ``pomrl.sim.core.step``
+    and the two actions gives the next ``"state"``). ``"action_mask"`` marks the actions that are not obviously
+    pointless (:func:`pomrl.features.action_mask`); the env accepts every action.
 
     Every game end is ``terminated=True`` (a death or the 800-step limit, whose -1 reward is final);
     ``truncated`` is always False. ``episode_reward`` (the learner's return), ``outcome`` (+1 win, -1 loss, 0 tie)
@@ -106,10 +111,15 @@ class MiniPommermanEnv(EnvBase):
         device: Any = "cpu",
         safe_mask: bool = False,
         opponent_action: bool = False,
+        danger_planes: int = 0,
     ):
+        k = danger_planes
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k <= DANGER_PLANES_MAX:
+            raise ValueError(f"danger_planes must be an integer in 0..{DANGER_PLANES_MAX}, got {k!r}")
         extra = {"safe_mask": safe_mask, "opponent_action": opponent_action}
         self.games = make_games(num_envs, opponent, start_mode, tie_mode, learner_seat, seed, **extra)
         self.safe_mask, self.opponent_action = bool(safe_mask), bool(opponent_action)
+        self.danger_planes = int(k)
         self.opponent = opponent
         self.start_mode = start_mode
         self.tie_mode = tie_mode
@@ -123,7 +133,9 @@ class MiniPommermanEnv(EnvBase):
     def _make_specs(self, B: int) -> None:
         dev = self.device
         self.full_observation_spec = Composite(
-            observation=Bounded(0.0, 1.0, shape=(B, NUM_PLANES, N, N), dtype=torch.float32, device=dev),
+            observation=Bounded(
+                0.0, 1.0, shape=(B, NUM_PLANES + self.danger_planes, N, N), dtype=torch.float32, device=dev
+            ),
             state=Unbounded(shape=(B, STATE_SIZE), dtype=torch.int16, device=dev),
             seat=Categorical(2, shape=(B,), dtype=torch.int64, device=dev),
             action_mask=Categorical(2, shape=(B, NUM_ACTIONS), dtype=torch.bool, device=dev),
@@ -178,8 +190,11 @@ class MiniPommermanEnv(EnvBase):
 
     def _to_td(self, out, with_reward: bool) -> TensorDictBase:
         done = torch.from_numpy(out.done)
+        obs = out.obs
+        if self.danger_planes:  # the danger planes of the same states (pomrl.features.danger), after the 28
+            obs = with_danger_planes(obs, out.state, self.danger_planes)
         src = {
-            "observation": torch.from_numpy(out.obs),
+            "observation": torch.from_numpy(obs),
             "state": torch.from_numpy(out.state),
             "seat": torch.from_numpy(out.seat),
             "action_mask": torch.from_numpy(out.mask),
@@ -220,7 +235,7 @@ def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommerman
     """Build a :class:`MiniPommermanEnv` from a mapping (a Hydra ``env`` config or a dict) plus keyword overrides.
 
     Recognised keys: ``num_envs, opponent, start_mode, tie_mode, learner_seat, seed, device, safe_mask,
-    opponent_action``. ``max_steps`` may be
+    opponent_action, danger_planes``. ``max_steps`` may be
     present but must be 800 (fixed by the rules). An ``opponent`` given as a mapping with a ``name`` (the
     ``pomrl/conf/opp`` group) is accepted. Unknown keys raise ValueError.
     """
@@ -238,7 +253,7 @@ def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommerman
         kw["opponent"] = opp.get("name")
     allowed = {
         "num_envs", "opponent", "start_mode", "tie_mode", "learner_seat", "seed", "device", "safe_mask",
-        "opponent_action",
+        "opponent_action", "danger_planes",
     }  # fmt: skip
     unknown = sorted(set(kw) - allowed)
     if unknown:

@@ -224,15 +224,18 @@ def make_network_rollout_policy(
     logits_key: str = "logits",
     mask_key: str | None = "action_mask",
     temperature: float = 1.0,
+    danger_planes: int = 0,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """A ``rollout_policy`` from a policy network: featurize the leaf states for their seat (28 planes,
-    :func:`exact_trackers`), run ``module`` (reads ``obs_key`` [+ ``mask_key``], writes ``logits_key``), and return
-    ``softmax(logits / temperature)`` with illegal actions (the feature mask) at probability 0. A module that
-    reads ``safe_mask`` (``model.action_filter: safe``) gets the leaf states' safe masks, and the actions outside
-    them get probability 0 as well (:func:`pomrl.models.actor_critic.policy_mask`)."""
+    :func:`exact_trackers`, then ``danger_planes`` more for a ``model.danger_planes`` network,
+    :func:`pomrl.features.danger.with_danger_planes`), run ``module`` (reads ``obs_key`` [+ ``mask_key``], writes
+    ``logits_key``), and return ``softmax(logits / temperature)`` with illegal actions (the feature mask) at
+    probability 0. A module that reads ``safe_mask`` (``model.action_filter: safe``) gets the leaf states' safe
+    masks, and the actions outside them get probability 0 as well (:func:`pomrl.models.actor_critic.policy_mask`)."""
     from ..agents.memory import MEMORY_SIZE
     from ..agents.safe_random import safe_action_mask_batch
     from ..features import action_mask_batch, featurize_batch, new_planes
+    from ..features.danger import with_danger_planes
     from ..models.actor_critic import policy_mask
 
     if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
@@ -245,6 +248,7 @@ def make_network_rollout_policy(
         n = states.shape[0]
         planes = new_planes(n)
         featurize_batch(states, exact_trackers(states, seats), seats, planes)
+        planes = with_danger_planes(planes, states, danger_planes)
         mask = np.zeros((n, NUM_ACTIONS), dtype=np.bool_)
         action_mask_batch(states, seats, mask)
         mask[~mask.any(axis=1)] = True
