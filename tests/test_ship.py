@@ -117,3 +117,20 @@ def test_cli_prints_the_contract_lines(run_dir, tmp_path):
     card = json.loads((models / "pi_a3c_simple.json").read_text())
     assert lines[-1] == ev.last_line(card["eval"]["greedy"])
     assert lines[-2] == ev.last_line(card["eval"]["sample"], "eval (sample)")
+
+
+def test_a_distilled_students_card_names_its_teacher_and_how_it_was_trained(tmp_path):
+    from pomrl.ship import teacher_record
+
+    assert teacher_record(None) is None
+    run = tmp_path / "teacher"
+    run.mkdir()
+    (run / "config.yaml").write_text("# pomrl.train config (resolved); command: python -m pomrl.train seed=1\nk: 0\n")
+    sample = {"W": 191, "L": 0, "T": 9, "mean_reward": 0.91, "suicides": 0}
+    (run / "eval.json").write_text(json.dumps({"modes": ["sample"], "sample": sample, "action_filter": "safe"}))
+    for teacher in (run, run / "final.pt"):  # a run directory, or a checkpoint inside it
+        record = teacher_record(str(teacher))
+        assert record["path"] == str(teacher) and record["train_command"] == "python -m pomrl.train seed=1"
+        assert record["eval"] == {"sample": {"W": 191, "L": 0, "T": 9, "mean_reward": 0.91}, "action_filter": "safe"}
+    gone = teacher_record(str(tmp_path / "nowhere" / "final.pt"))
+    assert gone == {"path": str(tmp_path / "nowhere" / "final.pt"), "train_command": None}

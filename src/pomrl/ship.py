@@ -46,6 +46,29 @@ def train_command(run_dir: Path) -> str | None:
     return None
 
 
+def teacher_record(teacher: str | Path | None) -> dict[str, Any] | None:
+    """A distilled student's teacher (``config.teacher`` of a ``pomrl.distill`` run): its path, the command that
+    trained it and its end-of-run evaluation (W/L/T and mean reward per mode, and its filter), read from its run
+    directory (the checkpoint's directory) where that still exists; None without a teacher."""
+    if not teacher:
+        return None
+    path = Path(teacher)
+    run = path if path.is_dir() else path.parent
+    record: dict[str, Any] = {"path": str(teacher), "train_command": train_command(run)}
+    try:
+        entry = json.loads((run / "eval.json").read_text())
+    except (OSError, ValueError):
+        entry = None
+    if isinstance(entry, dict):
+        record["eval"] = {
+            m: {k: entry[m][k] for k in ("W", "L", "T", "mean_reward") if k in entry[m]}
+            for m in entry.get("modes", [])
+            if isinstance(entry.get(m), dict)
+        }
+        record["eval"]["action_filter"] = entry.get("action_filter")
+    return record
+
+
 def last_training_row(run_dir: Path) -> dict[str, float] | None:
     """The last ``metrics.csv`` row written by the training loop (evaluation rows have no ``fps``), its empty
     cells left out; None without a metrics file."""
@@ -122,6 +145,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
         "wall_s": counters.get("wall_s"),
         "train_command": train_command(run_dir),
         "source": {"run_dir": str(run_dir), "checkpoint": src.name},
+        **({"teacher": teacher_record(cfg.get("teacher"))} if cfg.get("teacher") else {}),
         "eval": {**entry, "played_by": "pomrl.ship" if evaluated_here else "the training run (eval.json)"},
         "metrics_last_row": last_training_row(run_dir),
         "config": cfg,

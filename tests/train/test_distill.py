@@ -172,6 +172,7 @@ def test_a_tiny_distillation_writes_its_run_and_evaluate_replays_its_games(tmp_p
 
     card = json.loads(ship(run, "student", out=tmp_path / "models", log=lambda _: None).read_text())
     assert card["train_command"].startswith("python -m pomrl.distill teacher=")
+    assert card["teacher"] == {"path": str(teacher), "train_command": None}  # a bare checkpoint file: no run records
     assert card["eval"]["played_by"] == "the training run (eval.json)"  # eval.json is of final.pt's weights
 
 
