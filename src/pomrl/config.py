@@ -84,13 +84,13 @@ def check_group_choices(argv: Sequence[str], config_name: str = "config") -> Non
     (``opp=static,simple``) are checked item by item; sweep functions are left to Hydra."""
     dirs = config_dirs(argv)
     renamed = RENAMED.get(config_name, {})
+    sections = _sections(config_name)
     for arg in argv:
         if "=" not in arg or arg.startswith(("-", "~", "hydra")):
             continue
         key, value = arg.lstrip("+").split("=", 1)
         if key in renamed:
             raise ConfigError(f"{key}= is now {renamed[key]}= (the old key is gone)")
-        sections = _sections(config_name)
         if not arg.startswith("+") and key in sections and not value.startswith("{"):
             raise ConfigError(
                 f"{key} is a section of the {config_name} config, not a value: set one of its keys "

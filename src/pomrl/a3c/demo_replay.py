@@ -54,6 +54,7 @@ from ..features.planes import (
     PLANE_NAMES,
     TIME_SCALE,
 )
+from ..models import model_options
 from ..sim.constants import NUM_ACTIONS, N
 
 #: the replay options (pomrl/conf/algo/pi_a3c.yaml); demo_replay 0 = no replay (the paper)
@@ -261,5 +262,5 @@ def make_demo_replay(cfg: Mapping[str, Any]) -> DemoReplay | None:
         anneal_frames=opts["demo_replay_anneal_frames"],
         soft=algo.get("imitation_target", "action") != "action",
         masked=bool(cfg["model"].get("masked_actions", False)),
-        danger_planes=int(cfg["model"].get("danger_planes", 0) or 0),
+        danger_planes=model_options(cfg["model"])["danger_planes"],
     )

@@ -8,6 +8,8 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.envs import EnvBase
 
+from ..models import model_options
+
 
 def needs_safe_mask(cfg: dict[str, Any]) -> bool:
     """Whether the workers' env emits ``safe_mask`` and the windows keep it: the policy filters
@@ -28,7 +30,7 @@ def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:
 
     extra = {}
     if "danger_planes" not in cfg["env"]:
-        extra["danger_planes"] = int(cfg.get("model", {}).get("danger_planes", 0) or 0)
+        extra["danger_planes"] = model_options(cfg.get("model"))["danger_planes"]
     if needs_safe_mask(cfg):
         extra["safe_mask"] = True
     if cfg.get("demo", {}).get("opponent_model", "random") == "learned":
@@ -57,7 +59,7 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
     if demo.get("rollout_policy", "random") == "network":
         from ..mcts.demonstrator import make_network_rollout_policy
 
-        k = int(cfg.get("model", {}).get("danger_planes", 0) or 0)
+        k = model_options(cfg.get("model"))["danger_planes"]
         rollout_policy = make_network_rollout_policy(model.get_policy_operator(), danger_planes=k)
     return UCTDemonstrator(
         rollouts=int(demo["rollouts"]),
