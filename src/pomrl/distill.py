@@ -64,7 +64,9 @@ METRICS = (
 def check_config(cfg: dict[str, Any]) -> None:
     """One-line ValueErrors for impossible values (before anything is written)."""
     if not cfg.get("teacher"):
-        raise ValueError("teacher=<run dir or checkpoint> is required (a policy trained with model.action_filter=safe)")
+        raise ValueError(
+            "teacher=<run dir or checkpoint> is required (a policy trained with model.action_filter=safe), or teacher=mcts"
+        )
     for key, lo in (("rounds", 1), ("states_per_round", 1), ("steps_per_round", 1), ("batch_size", 1), ("num_envs", 1)):
         v = cfg.get(key)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -81,9 +83,83 @@ def check_config(cfg: dict[str, Any]) -> None:
         v = cfg.get(key)
         if isinstance(v, bool) or not isinstance(v, int | float) or v < 0 or (key == "lr" and v == 0):
             raise ValueError(f"{key} must be a number {'> 0' if key == 'lr' else '>= 0'}, got {v!r}")
+    if cfg.get("teacher") == MCTS_TEACHER:
+        check_search_teacher(cfg)
     modes = cfg.get("eval_modes")
     if not isinstance(modes, list) or not modes or any(m not in ("greedy", "sample") for m in modes):
         raise ValueError(f"eval_modes must be a non-empty list of greedy | sample, got {modes!r}")
+
+
+MCTS_TEACHER = "mcts"
+TARGETS = ("action", "visits")
+
+
+def check_search_teacher(cfg: dict[str, Any]) -> None:
+    """``teacher=mcts``: one-line ValueErrors for the ``demo`` section and the opponent it needs."""
+    from .mcts.uct import OPPONENT_MODELS, check_params
+
+    demo = cfg.get("demo") or {}
+    check_params(demo.get("rollouts"), demo.get("depth"), demo.get("c"))
+    model = demo.get("opponent_model")
+    if model not in OPPONENT_MODELS or model == "learned":
+        choices = sorted(m for m in OPPONENT_MODELS if m != "learned")
+        raise ValueError(f"demo.opponent_model must be one of {choices} for teacher=mcts, got {model!r}")
+    if demo.get("action_filter") not in ("none", "safe"):
+        raise ValueError(f"demo.action_filter must be none | safe, got {demo.get('action_filter')!r}")
+    if demo.get("target") not in TARGETS:
+        raise ValueError(f"demo.target must be one of {list(TARGETS)}, got {demo.get('target')!r}")
+    threads = demo.get("threads")
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"demo.threads must be an integer >= 1, got {threads!r}")
+    if not cfg.get("opp"):
+        raise ValueError("teacher=mcts needs opp=<opponent> (the games' opponent: a search teacher has no run to read it from)")
+
+
+class SearchTeacher:
+    """``teacher=mcts``: a UCT player (:class:`pomrl.mcts.uct.UCTSearch` with ``demo``'s rollouts, depth, c,
+    opponent model and root filter) whose searched move labels a state. Each of the ``num_envs`` game slots owns
+    a search stream (seeded from ``seed``), and ``demo.threads`` searchers of their own split the rows of a
+    call between them in threads (the search releases the GIL); so the labels do not depend on the thread count.
+    ``label`` returns the moves and the targets: the move one-hot (``demo.target=action``, the paper's chosen
+    action target) or the root's visit distribution (``visits``)."""
+
+    def __init__(self, demo: dict[str, Any], tie_mode: str, num_envs: int, seed: int) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        from .mcts.uct import UCTSearch
+        from .sim.rng import make_rngs
+
+        kwargs = {"rollouts": int(demo["rollouts"]), "depth": int(demo["depth"]), "c": float(demo["c"])}
+        kwargs.update(tie_mode=tie_mode, opponent=demo["opponent_model"], action_filter=demo["action_filter"])
+        self.searchers = [UCTSearch(**kwargs) for _ in range(int(demo["threads"]))]
+        self.rngs = make_rngs(seed, num_envs)  # [num_envs, 1]: slot b's stream
+        self.target = demo["target"]
+        self.pool = ThreadPoolExecutor(len(self.searchers)) if len(self.searchers) > 1 else None
+
+    def label(self, states: np.ndarray, seats: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Search the games ``rows`` (sorted slot indices) of ``states`` / ``seats``: ``(moves [n] int64,
+        targets [n, 6] float32)``."""
+        moves = np.zeros(rows.size, dtype=np.int64)
+        targets = np.zeros((rows.size, 6), dtype=np.float32)
+
+        def run(searcher, part: np.ndarray) -> None:
+            slots = rows[part]
+            rngs = self.rngs[slots]  # a copy, advanced by the search, then written back
+            out = searcher.search(states[slots], seats[slots], rngs=rngs)
+            self.rngs[slots] = rngs
+            moves[part] = out.action
+            if self.target == "action":
+                targets[part, out.action] = 1.0
+            else:
+                targets[part] = out.visits / out.visits.sum(-1, keepdims=True)
+
+        parts = [p for p in np.array_split(np.arange(rows.size), len(self.searchers)) if p.size]
+        if self.pool is None or len(parts) < 2:
+            for part in parts:
+                run(self.searchers[0], part)
+        else:
+            list(self.pool.map(run, self.searchers[: len(parts)], parts))  # list(): re-raise a thread's error
+        return moves, targets
 
 
 def load_teacher(path: str) -> tuple[torch.nn.Module, dict[str, Any], str]:
@@ -121,6 +197,22 @@ def make_student(teacher: torch.nn.Module, teacher_cfg: dict[str, Any], danger_p
             state[key][:, : t.shape[1]] = t
     student.load_state_dict(state)
     return student, cfg
+
+
+def initial_student(cfg: dict[str, Any], teacher: tuple | None, danger_planes: int):
+    """The student's first weights, ``(model, model_cfg)``: :func:`make_student` of the network ``init`` names
+    (a run directory or checkpoint), else of the network teacher ``(model, model_cfg)``; a fresh paper network
+    (reading ``danger_planes`` more planes) for a search teacher (``teacher`` None) without ``init``."""
+    from .models import make_actor_critic
+    from .models.actor_critic import model_options
+
+    if cfg.get("init"):
+        net, net_cfg, _ = load_teacher(cfg["init"])
+        return make_student(net, net_cfg, danger_planes)
+    if teacher is None:
+        model_cfg = model_options({"danger_planes": int(danger_planes)})
+        return make_actor_critic(model_cfg), model_cfg
+    return make_student(*teacher, danger_planes)
 
 
 def policy_logits(model: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
@@ -189,18 +281,24 @@ class DaggerGames:
         while self.size < stop and time.monotonic() < deadline:
             obs = self.observation()
             safe = self.out.safe_mask.copy()
-            with torch.no_grad():
-                x = torch.from_numpy(obs)
-                mask = torch.from_numpy(safe)
-                target = torch.softmax(policy_logits(teacher, x[:, :NUM_PLANES]).masked_fill(~mask, -torch.inf), -1)
-                probs = target.clone()
-                if by_student.any():
-                    rows = torch.from_numpy(np.flatnonzero(by_student))
-                    probs[rows] = torch.softmax(policy_logits(student, x[rows]), -1)
-            actions = torch.multinomial(probs, 1, generator=self.torch_rng).squeeze(-1).numpy().astype(np.int64)
-            keep = np.flatnonzero((~safe).any(-1) | (rng.random(B) < keep_quiet))[: stop - self.size]
+            if isinstance(teacher, SearchTeacher):
+                actions, keep, target = self._search_step(obs, safe, teacher, student, by_student, keep_quiet, rng)
+                keep, target = keep[: stop - self.size], target[: stop - self.size]
+            else:
+                with torch.no_grad():
+                    x = torch.from_numpy(obs)
+                    mask = torch.from_numpy(safe)
+                    logits = policy_logits(teacher, x[:, :NUM_PLANES])
+                    target = torch.softmax(logits.masked_fill(~mask, -torch.inf), -1)
+                    probs = target.clone()
+                    if by_student.any():
+                        rows = torch.from_numpy(np.flatnonzero(by_student))
+                        probs[rows] = torch.softmax(policy_logits(student, x[rows]), -1)
+                actions = torch.multinomial(probs, 1, generator=self.torch_rng).squeeze(-1).numpy().astype(np.int64)
+                keep = np.flatnonzero((~safe).any(-1) | (rng.random(B) < keep_quiet))[: stop - self.size]
+                target = target.numpy()[keep]
             j = slice(self.size, self.size + keep.size)
-            self.obs[j], self.safe[j], self.target[j] = obs[keep], safe[keep], target.numpy()[keep]
+            self.obs[j], self.safe[j], self.target[j] = obs[keep], safe[keep], target
             self.size += keep.size
             self.frames += B
             out = step_games(self.g, actions)
@@ -215,6 +313,24 @@ class DaggerGames:
                 by_student[done] = rng.random(int(done.sum())) < student_share
             self.out = out
         return {"collect_reward": _mean(rewards), "collect_suicide": _mean(suicides)}
+
+
+    def _search_step(self, obs, safe, teacher: SearchTeacher, student, by_student, keep_quiet, rng):
+        """One step's ``(actions [B], kept rows, their targets)`` with a search teacher: the teacher searches the
+        games it plays (and plays its move there) and the kept states of the student's games (a state with an
+        unsafe action always, a ``keep_quiet`` share of the others); the student samples from its policy. Every
+        state the teacher searched is kept: its label is paid for."""
+        B = self.g.num_envs
+        keep = np.flatnonzero((~safe).any(-1) | (rng.random(B) < keep_quiet) | ~by_student)
+        moves, target = teacher.label(self.out.state, self.out.seat, keep)
+        actions = np.zeros(B, dtype=np.int64)
+        actions[keep] = moves
+        mine = np.flatnonzero(by_student)
+        if mine.size:
+            with torch.no_grad():
+                probs = torch.softmax(policy_logits(student, torch.from_numpy(obs[mine])), -1)
+            actions[mine] = torch.multinomial(probs, 1, generator=self.torch_rng).squeeze(-1).numpy()
+        return actions, keep, target
 
 
 def _mean(values: list[float]) -> float:
@@ -282,9 +398,14 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log, teacher=None) -> d
     torch.manual_seed(int(cfg["seed"]))
     rng = np.random.default_rng(int(cfg["seed"]))
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
-    teacher, teacher_cfg, _ = teacher if teacher is not None else load_teacher(cfg["teacher"])
     k = int(cfg["model"]["danger_planes"])
-    student, model_cfg = make_student(teacher, teacher_cfg, k)
+    if cfg["teacher"] == MCTS_TEACHER:
+        search_seed = int(np.random.SeedSequence(int(cfg["seed"]), spawn_key=(8,)).generate_state(1)[0])
+        teacher = SearchTeacher(cfg["demo"], cfg["env"].get("tie_mode", "paper"), int(cfg["num_envs"]), search_seed)
+        student, model_cfg = initial_student(cfg, None, k)
+    else:
+        teacher, teacher_cfg, _ = teacher if teacher is not None else load_teacher(cfg["teacher"])
+        student, model_cfg = initial_student(cfg, (teacher, teacher_cfg), k)
     optimizer = torch.optim.Adam(student.parameters(), lr=float(cfg["lr"]))
     games = DaggerGames(cfg, cfg["opp"], k, capacity=int(cfg["rounds"]) * int(cfg["states_per_round"]))
     updates = 0
@@ -348,12 +469,17 @@ def hydra_main(dcfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         cfg = OmegaConf.to_container(dcfg, resolve=True)
+        cfg["opp"] = (cfg.get("opp") or {}).get("name")  # the opp group's choice, by name (None: not given)
         check_config(cfg)
         from .models.actor_critic import model_options
 
         model_options({"danger_planes": cfg["model"]["danger_planes"]})
-        teacher = load_teacher(cfg["teacher"])  # read once: validated here, used by run_distillation
-        cfg["opp"] = cfg.get("opp") or teacher[2] or "static"
+        teacher = None
+        if cfg["teacher"] != MCTS_TEACHER:
+            teacher = load_teacher(cfg["teacher"])  # read once: validated here, used by run_distillation
+            cfg["opp"] = cfg.get("opp") or teacher[2] or "static"
+        if cfg.get("init"):
+            load_teacher(cfg["init"])  # the student's first weights: a readable network of 28 planes
         from .agents import opponent_id
 
         opponent_id(cfg["opp"])

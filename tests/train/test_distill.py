@@ -197,3 +197,107 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pomrl.distill: error: ") and message in lines[0]
     assert not (tmp_path / "runs").exists()
+
+
+DEMO = {"rollouts": 12, "depth": 10, "c": 1.4142135623730951, "opponent_model": "simple", "action_filter": "safe"}
+
+
+def _game_states(n: int = 24):
+    from pomrl.envs.games import make_games, reset_games, step_games
+
+    g = make_games(n, "simple", "random_corners", "paper", seed=3, safe_mask=True)
+    out = reset_games(g)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        out = step_games(g, rng.integers(0, 6, n))
+        done = out.done[:, 0]
+        if done.any():  # a finished game starts again (as DaggerGames.collect does): every state has a move
+            fresh = reset_games(g, mask=done)
+            for key in ("state", "seat", "safe_mask"):
+                getattr(out, key)[done] = getattr(fresh, key)[done]
+    return out.state.copy(), out.seat.copy(), out.safe_mask.copy()
+
+
+def test_a_search_teachers_labels_do_not_depend_on_its_thread_count():
+    from pomrl.distill import SearchTeacher
+
+    states, seats, _ = _game_states()
+    rows = np.arange(3, 24, 2)
+    labels = []
+    for threads in (1, 2, 3):
+        teacher = SearchTeacher({**DEMO, "target": "visits", "threads": threads}, "paper", 24, seed=11)
+        labels.append([teacher.label(states, seats, rows), teacher.label(states, seats, rows)])
+    for other in labels[1:]:
+        for (m0, t0), (m1, t1) in zip(labels[0], other, strict=True):
+            np.testing.assert_array_equal(m0, m1)
+            np.testing.assert_array_equal(t0, t1)
+    (m_a, _), (m_b, _) = labels[0]
+    assert (m_a != m_b).any()  # each slot's stream advances: a second search of the same states draws anew
+
+
+def test_a_search_teachers_moves_are_safe_and_its_targets_are_the_move_or_the_visits():
+    from pomrl.distill import SearchTeacher
+
+    states, seats, safe = _game_states()
+    assert (~safe).any()  # some actions here are proven fatal
+    rows = np.arange(24)
+    moves, onehot = SearchTeacher({**DEMO, "target": "action", "threads": 2}, "paper", 24, seed=4).label(
+        states, seats, rows
+    )
+    assert safe[rows, moves].all()  # the root filter: the searched move is never an unsafe action
+    np.testing.assert_array_equal(onehot, np.eye(6, dtype=np.float32)[moves])
+    _, visits = SearchTeacher({**DEMO, "target": "visits", "threads": 2}, "paper", 24, seed=4).label(
+        states, seats, rows
+    )
+    np.testing.assert_allclose(visits.sum(-1), 1.0, rtol=1e-6)
+    assert (visits[~safe] == 0).all()  # the filtered root never visits an unsafe action
+    np.testing.assert_array_equal(visits[rows, moves], visits.max(-1))  # robust child, same seed: most visited
+
+
+def test_collected_states_under_a_search_teacher_keep_every_state_it_searched():
+    from pomrl.distill import SearchTeacher
+
+    torch.manual_seed(0)
+    student = make_actor_critic({"danger_planes": 2, "compute_dtype": "float32"})
+    teacher = SearchTeacher({**DEMO, "target": "action", "threads": 2}, "paper", 8, seed=0)
+    games = DaggerGames({"seed": 0, "num_envs": 8, "env": {}}, "simple", 2, capacity=160)
+    games.collect(80, teacher, student, 0.0, 0.0, np.random.default_rng(0))  # the teacher plays every game
+    assert games.size == 80 and games.frames == 80  # keep_quiet=0, yet every searched state is kept
+    assert games.safe[np.arange(80), games.target[:80].argmax(-1)].all()
+    np.testing.assert_array_equal(games.target[:80].sum(-1), 1.0)
+    games.collect(80, teacher, student, 1.0, 0.0, np.random.default_rng(1))  # the student plays: unsafe states only
+    assert games.size == 160 and (~games.safe[80:]).any(-1).all()
+
+
+def test_a_tiny_distillation_from_a_search_teacher_runs_and_records_it(tmp_path):
+    run = tmp_path / "run"
+    p = _distill(
+        "teacher=mcts", "opp=simple", "rounds=2", "states_per_round=64", "steps_per_round=2", "batch_size=16",
+        "num_envs=8", "eval_games=2", "round_eval_games=0", "eval_modes=[sample]", "demo.rollouts=8",
+        "demo.depth=6", "model.danger_planes=2", f"hydra.run.dir={run}", cwd=tmp_path,
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.strip().splitlines()[-1].startswith("eval: W/L/T = ")
+    data = load_checkpoint(run / "final.pt", kinds=("model",))
+    assert data["config"]["opp"] == {"name": "simple"} and data["config"]["teacher"] == "mcts"
+    assert data["config"]["model"]["danger_planes"] == 2 and data["config"]["model"]["action_filter"] == "none"
+    assert "opp: simple" in (run / "config.yaml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["teacher=mcts"], "teacher=mcts needs opp=<opponent>"),
+        (["teacher=mcts", "opp=simple", "demo.target=soft"], "demo.target must be one of ['action', 'visits']"),
+        (["teacher=mcts", "opp=simple", "demo.opponent_model=learned"], "demo.opponent_model must be one of"),
+        (["teacher=mcts", "opp=simple", "demo.threads=0"], "demo.threads must be an integer >= 1"),
+        (["teacher=mcts", "opp=simple", "demo.rollouts=0"], "rollouts"),
+        (["teacher=mcts", "opp=simple", "init=nowhere"], "checkpoint nowhere: no such file or run directory"),
+    ],
+)
+def test_bad_search_teacher_input_is_one_line_and_writes_nothing(tmp_path, args, message):
+    p = _distill(*args, f"hydra.run.dir={tmp_path / 'runs' / 'x'}", cwd=tmp_path)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pomrl.distill: error: ") and message in lines[0], lines
+    assert not (tmp_path / "runs").exists()

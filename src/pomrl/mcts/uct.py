@@ -354,7 +354,7 @@ def _count(allowed):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # nogil: searchers of their own in threads run in parallel (pomrl.distill)
 def search_batch(
     roots,
     seats,
