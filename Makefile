@@ -67,6 +67,10 @@ unfiltered: $(STAMP) ## an agent that acts with no filter vs Static, ~57 min: fi
 	$(PY) -m pomrl.train variant=fast_static time_limit_s=600 $(OVR) hydra.run.dir=$(UNFILTERED)/teacher
 	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) rounds=16 time_limit_s=2700 hydra.run.dir=$(UNFILTERED)/student $(ARGS)
 
+SEARCH_DISTILL = runs/search_distill_simple_s$(or $(seed),0)
+search-distill: $(STAMP) ## an agent that acts with no filter vs SimpleAgent, ~61 min: 60 min of DAgger from the UCT player (teacher=mcts)
+	$(PY) -m pomrl.distill teacher=mcts opp=simple seed=$(or $(seed),0) rounds=30 states_per_round=50000 steps_per_round=1000 time_limit_s=3600 hydra.run.dir=$(SEARCH_DISTILL) $(ARGS)
+
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
 
@@ -89,4 +93,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train distill unfiltered evaluate sweep plot ship play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train distill unfiltered search-distill evaluate sweep plot ship play clean clean-numba

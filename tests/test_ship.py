@@ -134,3 +134,12 @@ def test_a_distilled_students_card_names_its_teacher_and_how_it_was_trained(tmp_
         assert record["eval"] == {"sample": {"W": 191, "L": 0, "T": 9, "mean_reward": 0.91}, "action_filter": "safe"}
     gone = teacher_record(str(tmp_path / "nowhere" / "final.pt"))
     assert gone == {"path": str(tmp_path / "nowhere" / "final.pt"), "train_command": None}
+
+
+def test_a_search_teachers_card_records_the_search_not_a_path(tmp_path, monkeypatch):
+    from pomrl.ship import teacher_record
+
+    monkeypatch.chdir(tmp_path)  # a config.yaml in the working directory must not be read as the teacher's run
+    (tmp_path / "config.yaml").write_text("# pomrl.train config (resolved); command: python -m pomrl.train\n")
+    demo = {"rollouts": 75, "opponent_model": "simple", "action_filter": "safe"}
+    assert teacher_record("mcts", demo) == {"path": None, "search": demo}

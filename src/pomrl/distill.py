@@ -65,7 +65,8 @@ def check_config(cfg: dict[str, Any]) -> None:
     """One-line ValueErrors for impossible values (before anything is written)."""
     if not cfg.get("teacher"):
         raise ValueError(
-            "teacher=<run dir or checkpoint> is required (a policy trained with model.action_filter=safe), or teacher=mcts"
+            "teacher=<run dir or checkpoint> is required (a policy trained with model.action_filter=safe), "
+            "or teacher=mcts"
         )
     for key, lo in (("rounds", 1), ("states_per_round", 1), ("steps_per_round", 1), ("batch_size", 1), ("num_envs", 1)):
         v = cfg.get(key)
@@ -112,7 +113,7 @@ def check_search_teacher(cfg: dict[str, Any]) -> None:
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"demo.threads must be an integer >= 1, got {threads!r}")
     if not cfg.get("opp"):
-        raise ValueError("teacher=mcts needs opp=<opponent> (the games' opponent: a search teacher has no run to read it from)")
+        raise ValueError("teacher=mcts needs opp=<opponent> (a search teacher has no run to read its opponent from)")
 
 
 class SearchTeacher:
@@ -313,7 +314,6 @@ class DaggerGames:
                 by_student[done] = rng.random(int(done.sum())) < student_share
             self.out = out
         return {"collect_reward": _mean(rewards), "collect_suicide": _mean(suicides)}
-
 
     def _search_step(self, obs, safe, teacher: SearchTeacher, student, by_student, keep_quiet, rng):
         """One step's ``(actions [B], kept rows, their targets)`` with a search teacher: the teacher searches the

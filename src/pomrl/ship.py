@@ -46,12 +46,15 @@ def train_command(run_dir: Path) -> str | None:
     return None
 
 
-def teacher_record(teacher: str | Path | None) -> dict[str, Any] | None:
+def teacher_record(teacher: str | Path | None, search: dict[str, Any] | None = None) -> dict[str, Any] | None:
     """A distilled student's teacher (``config.teacher`` of a ``pomrl.distill`` run): its path, the command that
     trained it and its end-of-run evaluation (W/L/T and mean reward per mode, and its filter), read from its run
-    directory (the checkpoint's directory) where that still exists; None without a teacher."""
+    directory (the checkpoint's directory) where that still exists; for ``teacher=mcts`` the search's settings
+    (``search``, the run's ``demo`` section); None without a teacher."""
     if not teacher:
         return None
+    if str(teacher) == "mcts":
+        return {"path": None, "search": dict(search or {})}
     path = Path(teacher)
     run = path if path.is_dir() else path.parent
     record: dict[str, Any] = {"path": str(teacher), "train_command": train_command(run)}
@@ -145,7 +148,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
         "wall_s": counters.get("wall_s"),
         "train_command": train_command(run_dir),
         "source": {"run_dir": str(run_dir), "checkpoint": src.name},
-        **({"teacher": teacher_record(cfg.get("teacher"))} if cfg.get("teacher") else {}),
+        **({"teacher": teacher_record(cfg.get("teacher"), cfg.get("demo"))} if cfg.get("teacher") else {}),
         "eval": {**entry, "played_by": "pomrl.ship" if evaluated_here else "the training run (eval.json)"},
         "metrics_last_row": last_training_row(run_dir),
         "config": cfg,
