@@ -312,3 +312,38 @@ def test_enemy_planes_follow_the_tracker():
     planes = nxt["observation"][:, :, 19:22, 0, 0].numpy()
     np.testing.assert_allclose(planes, truth / np.array([10.0, 10.0, 1.0]), atol=1e-6)
     assert (truth[..., 1] > 2).any()  # some SimpleAgent picked up IncrRange
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"opponent": "random"},
+        {"opponent": "simple", "safe_mask": True, "opponent_action": True, "danger_planes": 3},
+    ],
+)
+def test_step_and_maybe_reset_fast_path_matches_torchrl(kwargs):
+    """The env's own step_and_maybe_reset (the compiled step resets the games it ends) gives, entry for entry, the
+    tensordicts of torchrl's generic EnvBase._step_and_maybe_reset (step, step_mdp, reset with "_reset", where
+    merge), over a few hundred steps with partial resets; the root's entries that the reset does not write (the
+    action, a policy's outputs, nested or not) are zeroed on the rows reset in both."""
+    from torchrl.envs import EnvBase
+
+    fast, generic = (MiniPommermanEnv(num_envs=8, seed=5, **kwargs) for _ in range(2))
+    td_f, td_g = fast.reset(), generic.reset()
+    g = torch.Generator().manual_seed(0)
+    ended = 0
+    for _ in range(300):
+        action, logits = torch.randint(0, 6, (8,), generator=g), torch.randn(8, 6, generator=g)
+        for td in (td_f, td_g):
+            td.set("action", action.clone())
+            td.set("logits", logits.clone())
+            td.set(("policy", "hidden"), logits[:, :2].clone())
+        out_f, td_f = fast.step_and_maybe_reset(td_f)
+        out_g, td_g = EnvBase._step_and_maybe_reset(generic, td_g)
+        for a, b in ((out_f, out_g), (td_f, td_g)):
+            assert set(a.keys(True, True)) == set(b.keys(True, True))
+            for key in b.keys(True, True):
+                assert a.get(key).dtype == b.get(key).dtype and torch.equal(a.get(key), b.get(key)), key
+        ended += int(out_f["next", "done"].sum())
+    assert ended > 20
+    np.testing.assert_array_equal(fast.games.states, generic.games.states)

@@ -141,6 +141,59 @@ def _write_view(b, states, seats, trackers, obs, state_out, seat_out, mask_out):
 
 
 @njit(cache=True)
+def _reset_row(
+    b,
+    regenerate,
+    start_mode,
+    learner_seat,
+    states,
+    seats,
+    board_rngs,
+    seat_rngs,
+    opp_mems,
+    trackers,
+    ep_return,
+    obs,
+    state_out,
+    seat_out,
+    mask_out,
+    reward_out,
+    done_out,
+    ep_reward_out,
+    outcome_out,
+    suicide_out,
+    kill_out,
+):
+    """Game ``b`` of a reset: regenerate it if ``regenerate`` (board, seat, opponent memory, tracker, return),
+    then write its outputs (its view; reward and statistics 0)."""
+    if regenerate:
+        reset(states[b], board_rngs[b], start_mode)
+        if learner_seat < 0:
+            seats[b] = randint(seat_rngs[b], 2)
+        else:
+            seats[b] = learner_seat
+        reset_memory(opp_mems[b])
+        reset_tracker(trackers[b])
+        ep_return[b] = 0.0
+    _write_view(
+        b=b,
+        states=states,
+        seats=seats,
+        trackers=trackers,
+        obs=obs,
+        state_out=state_out,
+        seat_out=seat_out,
+        mask_out=mask_out,
+    )
+    reward_out[b, 0] = 0.0
+    done_out[b, 0] = is_done(states[b])
+    ep_reward_out[b, 0] = 0.0
+    outcome_out[b, 0] = 0
+    suicide_out[b, 0] = False
+    kill_out[b, 0] = False
+
+
+@njit(cache=True)
 def reset_games_nb(
     reset_mask,
     start_mode,
@@ -165,31 +218,29 @@ def reset_games_nb(
 ):
     """Regenerate the games with ``reset_mask[b]``; write the outputs of every game (reset or not)."""
     for b in range(states.shape[0]):
-        if reset_mask[b]:
-            reset(states[b], board_rngs[b], start_mode)
-            if learner_seat < 0:
-                seats[b] = randint(seat_rngs[b], 2)
-            else:
-                seats[b] = learner_seat
-            reset_memory(opp_mems[b])
-            reset_tracker(trackers[b])
-            ep_return[b] = 0.0
-        _write_view(
+        _reset_row(
             b=b,
+            regenerate=reset_mask[b],
+            start_mode=start_mode,
+            learner_seat=learner_seat,
             states=states,
             seats=seats,
+            board_rngs=board_rngs,
+            seat_rngs=seat_rngs,
+            opp_mems=opp_mems,
             trackers=trackers,
+            ep_return=ep_return,
             obs=obs,
             state_out=state_out,
             seat_out=seat_out,
             mask_out=mask_out,
+            reward_out=reward_out,
+            done_out=done_out,
+            ep_reward_out=ep_reward_out,
+            outcome_out=outcome_out,
+            suicide_out=suicide_out,
+            kill_out=kill_out,
         )
-        reward_out[b, 0] = 0.0
-        done_out[b, 0] = is_done(states[b])
-        ep_reward_out[b, 0] = 0.0
-        outcome_out[b, 0] = 0
-        suicide_out[b, 0] = False
-        kill_out[b, 0] = False
 
 
 @njit(cache=True)
@@ -328,20 +379,135 @@ def step_games_nb(
                 kill_out[b, 0] = is_kill(prev=prev, a0=a0, a1=a1, seat=seat, cf=cf, ws=ws)
 
 
-def view_outputs(out: SimpleNamespace) -> dict[str, np.ndarray]:
+@njit(cache=True)
+def step_reset_games_nb(
+    actions,
+    opp_kind,
+    tie_mode,
+    start_mode,
+    learner_seat,
+    states,
+    scratch,
+    seats,
+    board_rngs,
+    seat_rngs,
+    opp_mems,
+    opp_rngs,
+    trackers,
+    ep_return,
+    ws,
+    obs,
+    state_out,
+    seat_out,
+    mask_out,
+    reward_out,
+    done_out,
+    ep_reward_out,
+    outcome_out,
+    suicide_out,
+    kill_out,
+    opp_action_out,
+    root_obs,
+    root_state_out,
+    root_seat_out,
+    root_mask_out,
+    root_reward_out,
+    root_done_out,
+    root_ep_reward_out,
+    root_outcome_out,
+    root_suicide_out,
+    root_kill_out,
+    root_opp_action_out,
+):
+    """:func:`step_games_nb` into the step's outputs; then, if the step ended games, regenerate them and write the
+    ``root_*`` outputs: for the games ended those of :func:`reset_games_nb` (``opp_action`` 0), for the others a
+    copy of the step's outputs (reward 0; :func:`reset_games_nb` would re-derive the same views from the same
+    states). Returns the number of games reset; with 0 the ``root_*`` arrays are left unwritten."""
+    step_games_nb(
+        actions=actions,
+        opp_kind=opp_kind,
+        tie_mode=tie_mode,
+        states=states,
+        scratch=scratch,
+        seats=seats,
+        opp_mems=opp_mems,
+        opp_rngs=opp_rngs,
+        trackers=trackers,
+        ep_return=ep_return,
+        ws=ws,
+        obs=obs,
+        state_out=state_out,
+        seat_out=seat_out,
+        mask_out=mask_out,
+        reward_out=reward_out,
+        done_out=done_out,
+        ep_reward_out=ep_reward_out,
+        outcome_out=outcome_out,
+        suicide_out=suicide_out,
+        kill_out=kill_out,
+        opp_action_out=opp_action_out,
+    )
+    n = 0
+    for b in range(states.shape[0]):
+        n += done_out[b, 0]
+    if n == 0:
+        return 0
+    for b in range(states.shape[0]):
+        if not done_out[b, 0]:
+            root_obs[b] = obs[b]
+            root_state_out[b] = state_out[b]
+            root_seat_out[b] = seat_out[b]
+            root_mask_out[b] = mask_out[b]
+            root_reward_out[b, 0] = 0.0
+            root_done_out[b, 0] = False
+            root_ep_reward_out[b, 0] = ep_reward_out[b, 0]
+            root_outcome_out[b, 0] = outcome_out[b, 0]
+            root_suicide_out[b, 0] = suicide_out[b, 0]
+            root_kill_out[b, 0] = kill_out[b, 0]
+            root_opp_action_out[b] = opp_action_out[b]
+            continue
+        _reset_row(
+            b=b,
+            regenerate=True,
+            start_mode=start_mode,
+            learner_seat=learner_seat,
+            states=states,
+            seats=seats,
+            board_rngs=board_rngs,
+            seat_rngs=seat_rngs,
+            opp_mems=opp_mems,
+            trackers=trackers,
+            ep_return=ep_return,
+            obs=root_obs,
+            state_out=root_state_out,
+            seat_out=root_seat_out,
+            mask_out=root_mask_out,
+            reward_out=root_reward_out,
+            done_out=root_done_out,
+            ep_reward_out=root_ep_reward_out,
+            outcome_out=root_outcome_out,
+            suicide_out=root_suicide_out,
+            kill_out=root_kill_out,
+        )
+        root_opp_action_out[b] = 0
+    return n
+
+
+def view_outputs(out: SimpleNamespace, prefix: str = "") -> dict[str, np.ndarray]:
     """The output arrays of :func:`new_outputs` under the keyword names of :func:`reset_games_nb` /
-    :func:`step_games_nb` (both write the same ten; ``safe_mask`` and ``opp_action`` are filled apart)."""
+    :func:`step_games_nb` (both write the same ten; ``safe_mask`` and ``opp_action`` are filled apart), each name
+    preceded by ``prefix`` (``"root_"``: the second set of :func:`step_reset_games_nb`)."""
     return {
-        "obs": out.obs,
-        "state_out": out.state,
-        "seat_out": out.seat,
-        "mask_out": out.mask,
-        "reward_out": out.reward,
-        "done_out": out.done,
-        "ep_reward_out": out.ep_reward,
-        "outcome_out": out.outcome,
-        "suicide_out": out.suicide,
-        "kill_out": out.kill,
+        prefix + "obs": out.obs,
+        prefix + "state_out": out.state,
+        prefix + "seat_out": out.seat,
+        prefix + "mask_out": out.mask,
+        prefix + "reward_out": out.reward,
+        prefix + "done_out": out.done,
+        prefix + "ep_reward_out": out.ep_reward,
+        prefix + "outcome_out": out.outcome,
+        prefix + "suicide_out": out.suicide,
+        prefix + "kill_out": out.kill,
     }
 
 
@@ -389,3 +555,37 @@ def step_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
     if g.want_safe_mask:
         safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)
     return out
+
+
+def step_reset_games(g: SimpleNamespace, actions: np.ndarray) -> tuple[SimpleNamespace, SimpleNamespace | None]:
+    """:func:`step_games`, then a reset of the games that the step ended, in one compiled call
+    (:func:`step_reset_games_nb`): the step's outputs of all B games, and the outputs after the reset (those of
+    :func:`reset_games` with the ended games as mask, except ``opp_action``, which keeps the step's value on the
+    games not reset), or None when no game ended."""
+    out, root = new_outputs(g.num_envs), new_outputs(g.num_envs)
+    n = step_reset_games_nb(
+        actions=actions,
+        opp_kind=g.opp_kind,
+        tie_mode=g.tie_mode,
+        start_mode=g.start_mode,
+        learner_seat=g.learner_seat,
+        states=g.states,
+        scratch=g.scratch,
+        seats=g.seats,
+        board_rngs=g.board_rngs,
+        seat_rngs=g.seat_rngs,
+        opp_mems=g.opp_mems,
+        opp_rngs=g.opp_rngs,
+        trackers=g.trackers,
+        ep_return=g.ep_return,
+        ws=g.ws,
+        **view_outputs(out),
+        opp_action_out=out.opp_action,
+        **view_outputs(root, "root_"),
+        root_opp_action_out=root.opp_action,
+    )
+    if g.want_safe_mask:
+        safe_action_mask_batch(out.state, out.seat, g.safe_mem, out.safe_mask)
+        if n:
+            safe_action_mask_batch(root.state, root.seat, g.safe_mem, root.safe_mask)
+    return out, (root if n else None)

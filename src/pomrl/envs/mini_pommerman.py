@@ -7,14 +7,15 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDict, TensorDictBase, is_tensor_collection
+from tensordict.utils import expand_as_right
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from ..features.danger import DANGER_PLANES_MAX, with_danger_planes
 from ..features.planes import NUM_PLANES
 from ..sim.constants import NUM_ACTIONS, STATE_SIZE, N
-from .games import make_games, reset_games, seed_games, step_games
+from .games import make_games, reset_games, seed_games, step_games, step_reset_games
 from .render import render_ansi, render_rgb
 
 OBS_KEYS = ("observation", "state", "seat", "action_mask", "episode_reward", "outcome", "suicide", "kill")
@@ -181,14 +182,45 @@ class MiniPommermanEnv(EnvBase):
         return self._to_td(out, with_reward=False)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self._to_td(step_games(self.games, self._actions(tensordict)), with_reward=True)
+
+    def _actions(self, tensordict: TensorDictBase) -> np.ndarray:
+        """The learner actions of ``tensordict`` as the int64 ``[B]`` array the compiled step reads."""
         a = tensordict.get("action")
         if a.shape != (self.games.num_envs,):
             a = a.reshape(self.games.num_envs)
-        actions = np.ascontiguousarray(a.cpu().numpy(), dtype=np.int64)
-        out = step_games(self.games, actions)
-        return self._to_td(out, with_reward=True)
+        return np.ascontiguousarray(a.cpu().numpy(), dtype=np.int64)
 
-    def _to_td(self, out, with_reward: bool) -> TensorDictBase:
+    def _step_and_maybe_reset(self, tensordict: TensorDictBase) -> tuple[TensorDictBase, TensorDictBase]:
+        """:meth:`~torchrl.envs.EnvBase.step_and_maybe_reset` with the games that the step ends reset by the
+        compiled step itself (:func:`~pomrl.envs.games.step_reset_games`) and their rows written straight into
+        the root: no ``reset`` call with a ``"_reset"`` mask, no :meth:`TensorDict.where` merge over every key.
+
+        The result is the base class's, entry for entry (tested): ``next`` holds the step's own (terminal)
+        observation, reward and done; the root holds the reset view for the games ended and the ``next`` view for
+        the others, and the entries that a reset does not write (``"action"``, a policy's outputs) are zeroed on
+        the rows reset (torchrl's ``pad=0``). The step is :meth:`~torchrl.envs.EnvBase.step`'s own path (shape
+        check, :meth:`_step_proc_data`, ``"next"`` set in place); a tensordict that needs its other paths (a
+        ``"_step"`` mask, a preset ``"next"``) takes the base class's method.
+        """
+        if "_step" in tensordict.keys() or "next" in tensordict.keys():
+            return super()._step_and_maybe_reset(tensordict)
+        if tensordict.device != self.device:
+            tensordict = tensordict.to(self.device)
+        self._assert_tensordict_shape(tensordict)
+        out, reset_out = step_reset_games(self.games, self._actions(tensordict))
+        tensordict.set("next", self._step_proc_data(self._to_td(out, with_reward=True)))
+        tensordict_ = self._step_mdp(tensordict)
+        if self._post_step_mdp_hooks is not None:
+            tensordict, tensordict_ = self._post_step_mdp_hooks(tensordict, tensordict_)
+        if reset_out is not None:
+            ended = torch.from_numpy(out.done).reshape(self.batch_size).to(self.device)
+            tensordict_ = self._to_td(reset_out, with_reward=False, rest=(tensordict_, ended))
+        return tensordict, tensordict_
+
+    def _to_td(self, out, with_reward: bool, rest: tuple | None = None) -> TensorDictBase:
+        """The TensorDict of the outputs ``out`` of :mod:`pomrl.envs.games` (with ``"reward"`` if ``with_reward``);
+        ``rest = (td, rows)``: also ``td``'s other entries, zeroed on the rows ``rows`` (bool ``[B]``)."""
         done = torch.from_numpy(out.done)
         obs = out.obs
         if self.danger_planes:  # the danger planes of the same states (pomrl.features.danger), after the 28
@@ -212,6 +244,11 @@ class MiniPommermanEnv(EnvBase):
             src["safe_mask"] = torch.from_numpy(out.safe_mask)
         if self.opponent_action:
             src["opponent_action"] = torch.from_numpy(out.opp_action)
+        if rest is not None:
+            td, rows = rest
+            for key, value in td.items():
+                if key not in src:
+                    src[key] = _zero_rows(value, rows)
         if self._on_cpu:
             # the arrays are fresh CPU arrays of the spec'd shapes: skip tensordict's per-key validation
             return TensorDict._new_unsafe(src, batch_size=self.batch_size, device=self.device)
@@ -229,6 +266,15 @@ class MiniPommermanEnv(EnvBase):
         if mode == "rgb_array":
             return render_rgb(s)
         raise ValueError(f"unknown render mode {mode!r}; expected 'ansi' or 'rgb_array'")
+
+
+def _zero_rows(value, rows: torch.Tensor):
+    """``value`` (a tensor, or a tensordict of them, over the env's batch) with the rows ``rows`` (bool ``[B]``)
+    set to 0: what torchrl's partial reset (``TensorDict.where(..., pad=0)``) leaves in an entry that the reset
+    does not write."""
+    if is_tensor_collection(value):
+        return value.apply(lambda x: _zero_rows(x, rows))
+    return value.masked_fill(expand_as_right(rows, value), 0)
 
 
 def make_env(cfg_or_kwargs: Mapping | None = None, **overrides) -> MiniPommermanEnv:
