@@ -143,3 +143,16 @@ def test_a_search_teachers_card_records_the_search_not_a_path(tmp_path, monkeypa
     (tmp_path / "config.yaml").write_text("# pomrl.train config (resolved); command: python -m pomrl.train\n")
     demo = {"rollouts": 75, "opponent_model": "simple", "action_filter": "safe"}
     assert teacher_record("mcts", demo) == {"path": None, "search": demo}
+
+
+def test_a_resumed_runs_continuations_are_read_from_its_train_log(tmp_path):
+    from pomrl.cli import RESUMED
+    from pomrl.ship import resume_commands
+
+    assert resume_commands(tmp_path) == []  # no train.log
+    log = ["[10s] frames 100", f"{RESUMED}python -m pomrl.train resume=r time_limit_s=20", "[20s] frames 200"]
+    (tmp_path / "train.log").write_text("\n".join([*log, f"{RESUMED}python -m pomrl.train resume=r time_limit_s=30"]))
+    assert resume_commands(tmp_path) == [
+        "python -m pomrl.train resume=r time_limit_s=20",
+        "python -m pomrl.train resume=r time_limit_s=30",
+    ]

@@ -46,6 +46,17 @@ def train_command(run_dir: Path) -> str | None:
     return None
 
 
+def resume_commands(run_dir: Path) -> list[str]:
+    """The commands that continued the run (``resume=``), in order, from its ``train.log``; [] when none."""
+    from .cli import RESUMED
+
+    try:
+        lines = (run_dir / "train.log").read_text().splitlines()
+    except OSError:
+        return []
+    return [line[len(RESUMED) :] for line in lines if line.startswith(RESUMED)]
+
+
 def teacher_record(teacher: str | Path | None, search: dict[str, Any] | None = None) -> dict[str, Any] | None:
     """A distilled student's teacher (``config.teacher`` of a ``pomrl.distill`` run): its path, the command that
     trained it and its end-of-run evaluation (W/L/T and mean reward per mode, and its filter), read from its run
@@ -147,6 +158,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
         "updates": counters.get("updates"),
         "wall_s": counters.get("wall_s"),
         "train_command": train_command(run_dir),
+        **({"resume_commands": resumed} if (resumed := resume_commands(run_dir)) else {}),
         "source": {"run_dir": str(run_dir), "checkpoint": src.name},
         **({"teacher": teacher_record(cfg.get("teacher"), cfg.get("demo"))} if cfg.get("teacher") else {}),
         "eval": {**entry, "played_by": "pomrl.ship" if evaluated_here else "the training run (eval.json)"},

@@ -20,7 +20,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from .cli import Tee, check_choices_or_exit, remove_if_empty
+from .cli import RESUMED, Tee, check_choices_or_exit, remove_if_empty
 from .config import AUTO, CONF_DIR, check_renamed, normalise
 from .config import check_group_choices as _check_choices
 
@@ -105,6 +105,8 @@ def hydra_main(dcfg: DictConfig) -> None:
 
     with open(run_dir / "train.log", "a") as log:  # the run's own log: every status line, also on stderr
         stream = Tee(sys.stderr, log)
+        if ckpt is not None:  # config.yaml keeps the first command; each continuation is recorded here
+            print(f"{RESUMED}{shlex.join(job_command())}", file=stream, flush=True)
         result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(

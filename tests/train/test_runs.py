@@ -141,6 +141,11 @@ def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_
     # resume: counters continue, the CSV is appended (one header), the model starts from the checkpoint
     p = train_cli([*TINY, "total_frames=4000", f"resume={run}"], run.parent, timeout=300)
     assert p.returncode == 0, p.stderr
+    from pomrl.ship import resume_commands
+
+    [resumed] = resume_commands(run)  # config.yaml keeps the first command; train.log records the continuation
+    assert resumed.startswith("python -m pomrl.train ") and f"resume={run}" in resumed
+    assert "total_frames=4000" in resumed
     rows2 = csv_rows(run / "metrics.csv")
     assert rows2[: len(rows)] == rows and sum(r == COLUMNS for r in rows2) == 1
     m2 = read_metrics(run / "metrics.csv")
