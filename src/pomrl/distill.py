@@ -200,15 +200,16 @@ def make_student(teacher: torch.nn.Module, teacher_cfg: dict[str, Any], danger_p
     return student, cfg
 
 
-def initial_student(cfg: dict[str, Any], teacher: tuple | None, danger_planes: int):
+def initial_student(cfg: dict[str, Any], teacher: tuple | None, danger_planes: int, init: tuple | None = None):
     """The student's first weights, ``(model, model_cfg)``: :func:`make_student` of the network ``init`` names
-    (a run directory or checkpoint), else of the network teacher ``(model, model_cfg)``; a fresh paper network
-    (reading ``danger_planes`` more planes) for a search teacher (``teacher`` None) without ``init``."""
+    (a run directory or checkpoint; ``init``: its :func:`load_teacher` result when the caller has read it already),
+    else of the network teacher ``(model, model_cfg)``; a fresh paper network (reading ``danger_planes`` more
+    planes) for a search teacher (``teacher`` None) without ``init``."""
     from .models import make_actor_critic
     from .models.actor_critic import model_options
 
     if cfg.get("init"):
-        net, net_cfg, _ = load_teacher(cfg["init"])
+        net, net_cfg, _ = init if init is not None else load_teacher(cfg["init"])
         return make_student(net, net_cfg, danger_planes)
     if teacher is None:
         model_cfg = model_options({"danger_planes": int(danger_planes)})
@@ -272,7 +273,7 @@ class DaggerGames:
         """Play until ``n`` more states are kept (or the buffer is full, or the monotonic clock passes
         ``deadline``); returns the finished games' mean reward and suicide rate among those the student played
         (NaN when it played none)."""
-        from .envs.games import reset_games, step_games
+        from .envs.games import step_restart_games
         from .features.planes import NUM_PLANES
 
         B = self.g.num_envs
@@ -302,12 +303,9 @@ class DaggerGames:
             self.obs[j], self.safe[j], self.target[j] = obs[keep], safe[keep], target
             self.size += keep.size
             self.frames += B
-            out = step_games(self.g, actions)
+            out = step_restart_games(self.g, actions)  # a finished game starts again: every state has a move
             done = out.done[:, 0]
             if done.any():
-                fresh = reset_games(self.g, mask=done)
-                for key in ("obs", "state", "seat", "mask", "safe_mask"):
-                    getattr(out, key)[done] = getattr(fresh, key)[done]
                 played = done & by_student
                 rewards += out.ep_reward[played, 0].tolist()
                 suicides += out.suicide[played, 0].tolist()
@@ -387,9 +385,10 @@ def save_student(path: Path, student, cfg, model_cfg, counters) -> None:
     save_checkpoint(path, {"kind": "model", "model": student.state_dict(), "counters": counters, "config": config})
 
 
-def run_distillation(cfg: dict[str, Any], run_dir: Path, log, teacher=None) -> dict[str, Any] | None:
+def run_distillation(cfg: dict[str, Any], run_dir: Path, log, teacher=None, init=None) -> dict[str, Any] | None:
     """Collect, label and train for ``rounds`` rounds (module docstring); returns the final evaluation entry.
-    ``teacher``: :func:`load_teacher`'s result when the caller has read it already (else it is read here)."""
+    ``teacher`` and ``init``: :func:`load_teacher`'s results for the teacher network and for ``cfg["init"]`` when
+    the caller has read them already (else they are read here)."""
     from .agents.arena import last_line
     from .checkpoint import FINAL, LAST
 
@@ -402,10 +401,10 @@ def run_distillation(cfg: dict[str, Any], run_dir: Path, log, teacher=None) -> d
     if cfg["teacher"] == MCTS_TEACHER:
         search_seed = int(np.random.SeedSequence(int(cfg["seed"]), spawn_key=(8,)).generate_state(1)[0])
         teacher = SearchTeacher(cfg["demo"], cfg["env"].get("tie_mode", "paper"), int(cfg["num_envs"]), search_seed)
-        student, model_cfg = initial_student(cfg, None, k)
+        student, model_cfg = initial_student(cfg, None, k, init)
     else:
         teacher, teacher_cfg, _ = teacher if teacher is not None else load_teacher(cfg["teacher"])
-        student, model_cfg = initial_student(cfg, (teacher, teacher_cfg), k)
+        student, model_cfg = initial_student(cfg, (teacher, teacher_cfg), k, init)
     optimizer = torch.optim.Adam(student.parameters(), lr=float(cfg["lr"]))
     games = DaggerGames(cfg, cfg["opp"], k, capacity=int(cfg["rounds"]) * int(cfg["states_per_round"]))
     updates = 0
@@ -474,12 +473,12 @@ def hydra_main(dcfg: DictConfig) -> None:
         from .models.actor_critic import model_options
 
         model_options({"danger_planes": cfg["model"]["danger_planes"]})
-        teacher = None
+        teacher = init = None
         if cfg["teacher"] != MCTS_TEACHER:
             teacher = load_teacher(cfg["teacher"])  # read once: validated here, used by run_distillation
             cfg["opp"] = cfg.get("opp") or teacher[2] or "static"
         if cfg.get("init"):
-            load_teacher(cfg["init"])  # the student's first weights: a readable network of 28 planes
+            init = load_teacher(cfg["init"])  # the student's first weights (28 planes), read once as the teacher is
         from .agents import opponent_id
 
         opponent_id(cfg["opp"])
@@ -493,7 +492,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     with open(run_dir / "distill.log", "a") as f:
         stream = Tee(sys.stderr, f)
         print(f"pomrl.distill: teacher {cfg['teacher']} vs {cfg['opp']}; run dir {run_dir}", file=stream, flush=True)
-        run_distillation(cfg, run_dir, stream, teacher)
+        run_distillation(cfg, run_dir, stream, teacher, init)
 
 
 def main() -> None:

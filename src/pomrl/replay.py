@@ -1,4 +1,4 @@
-"""Replays: games saved in the reference trace format (traces/README.md), so that
+"""Replays: games saved in the reference trace format (docs/reference/traces.md), so that
 ``python -m pomrl.sim.conformance FILE`` replays them through the simulator.
 
 A replay file is JSON Lines (``.jsonl``, or gzip-compressed ``.jsonl.gz``), one episode per line::

@@ -33,7 +33,7 @@ def test_exact_replay_matches_every_decision(episodes):
 
 
 def test_own_rng_agreement_band(episodes):
-    """Own stream, own memory: measured 67.8-69.6% over seeds 0-4 (traces/README.md's 69.6-70.6% is measured
+    """Own stream, own memory: measured 67.8-69.6% over seeds 0-4 (docs/reference/traces.md's 69.6-70.6% is measured
     from the recorded memory, next test). The band 65-73% is +-4 points around that: wide enough for the seed
     spread (~1 point), narrow enough that a wrong tie-break, scan order or branch (which lose many points) fails.
     """
@@ -48,7 +48,7 @@ def test_own_rng_agreement_band(episodes):
 
 
 def test_own_rng_with_recorded_memory_matches_readme_band(episodes):
-    """traces/README.md: 69.6-70.6% (median ~70%) for a correct agent; we allow 68-72.5%."""
+    """docs/reference/traces.md: 69.6-70.6% (median ~70%) for a correct agent; we allow 68-72.5%."""
     rng = make_rng(3)
     ok = total = 0
     for ep in episodes:

@@ -89,3 +89,32 @@ EXPECTED: dict[str, dict] = {
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_games_are_pinned(name):
     assert run_case(name) == EXPECTED[name]
+
+
+@pytest.mark.parametrize("opp", ["simple", "random"])
+def test_step_restart_games_is_a_step_then_a_masked_reset_merged_in(opp):
+    """pomrl.envs.games.step_restart_games (one compiled step-and-reset, as DaggerGames.collect plays) gives the
+    outputs of step_games followed by reset_games(mask=done) with the fresh games' RESTART_KEYS written over the
+    ended ones, and leaves the games in the same state, over many steps with games ending on the way."""
+    from pomrl.envs.games import RESTART_KEYS, step_restart_games
+
+    n = 16
+    a = make_games(n, opp, "random_corners", "paper", seed=5, safe_mask=True)
+    b = make_games(n, opp, "random_corners", "paper", seed=5, safe_mask=True)
+    reset_games(a), reset_games(b)
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(120):
+        actions = rng.integers(0, 6, n)
+        got = step_restart_games(a, actions.copy())
+        want = step_games(b, actions.copy())
+        done = want.done[:, 0]
+        if done.any():
+            fresh = reset_games(b, mask=done)
+            for key in RESTART_KEYS:
+                getattr(want, key)[done] = getattr(fresh, key)[done]
+            ended += int(done.sum())
+        for key in (*RESTART_KEYS, "reward", "done", "ep_reward", "outcome", "suicide", "kill"):
+            np.testing.assert_array_equal(getattr(got, key), getattr(want, key), err_msg=key)
+        np.testing.assert_array_equal(a.states, b.states)
+    assert ended > n  # games ended and restarted, several times per slot on average

@@ -1,4 +1,4 @@
-"""Every public reference transition must be reproduced exactly (traces/README.md comparison rules)."""
+"""Every public reference transition must be reproduced exactly (docs/reference/traces.md comparison rules)."""
 
 from __future__ import annotations
 

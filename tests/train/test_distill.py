@@ -203,18 +203,13 @@ DEMO = {"rollouts": 12, "depth": 10, "c": 1.4142135623730951, "opponent_model": 
 
 
 def _game_states(n: int = 24):
-    from pomrl.envs.games import make_games, reset_games, step_games
+    from pomrl.envs.games import make_games, reset_games, step_restart_games
 
     g = make_games(n, "simple", "random_corners", "paper", seed=3, safe_mask=True)
     out = reset_games(g)
     rng = np.random.default_rng(0)
     for _ in range(10):
-        out = step_games(g, rng.integers(0, 6, n))
-        done = out.done[:, 0]
-        if done.any():  # a finished game starts again (as DaggerGames.collect does): every state has a move
-            fresh = reset_games(g, mask=done)
-            for key in ("state", "seat", "safe_mask"):
-                getattr(out, key)[done] = getattr(fresh, key)[done]
+        out = step_restart_games(g, rng.integers(0, 6, n))  # as DaggerGames.collect plays: every state has a move
     return out.state.copy(), out.seat.copy(), out.safe_mask.copy()
 
 

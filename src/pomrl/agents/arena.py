@@ -131,7 +131,7 @@ def died_by_own_hand(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
     from ..sim.core import new_state, new_workspace
 
     prev = np.ascontiguousarray(prev, dtype=np.int16)
-    return bool(is_suicide(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
+    return bool(is_suicide(prev=prev, a0=int(a0), a1=int(a1), seat=int(seat), cf=new_state(), ws=new_workspace()))
 
 
 def killed_by(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
@@ -141,7 +141,7 @@ def killed_by(prev: np.ndarray, a0: int, a1: int, seat: int) -> bool:
     from ..sim.core import new_state, new_workspace
 
     prev = np.ascontiguousarray(prev, dtype=np.int16)
-    return bool(is_kill(prev, int(a0), int(a1), int(seat), new_state(), new_workspace()))
+    return bool(is_kill(prev=prev, a0=int(a0), a1=int(a1), seat=int(seat), cf=new_state(), ws=new_workspace()))
 
 
 def mean_ci95(x: np.ndarray) -> tuple[float, float, float]:

@@ -1,7 +1,7 @@
 """Replay recorded SimpleAgent decisions and report how many the compiled SimpleAgent reproduces.
 
 Usage: ``python -m pomrl.agents.conformance FILE... [--own-rng SEED] [-v]`` (decision files, format in
-traces/README.md "SimpleAgent decisions"). Each episode is replayed with the simulator from its ``init`` state
+docs/reference/traces.md "SimpleAgent decisions"). Each episode is replayed with the simulator from its ``init`` state
 and recorded actions; at each decision ``(t, agent_id)`` the agent sees the state after step ``t``.
 
 * Default (exact replay): the agent starts from the recorded ``memory_before`` and draws the recorded random
@@ -12,8 +12,8 @@ and recorded actions; at each decision ``(t, agent_id)`` the agent sees the stat
 * ``--own-rng SEED``: the agent draws from its own stream (``make_rng(SEED)``) and carries its own memory from
   its previous decision in the episode (fresh at the episode start). Last line
   ``simple-agent agreement: P%`` (the share of recorded actions reproduced; ~70% on the public file is what a
-  correct agent gives, traces/README.md). With ``--recorded-memory`` each decision starts from the recorded
-  ``memory_before`` instead (the way traces/README.md measured its 69.6-70.6% band). Exit status 0.
+  correct agent gives, docs/reference/traces.md). With ``--recorded-memory`` each decision starts from the recorded
+  ``memory_before`` instead (the way docs/reference/traces.md measured its 69.6-70.6% band). Exit status 0.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def replay_episode(
 
     With ``own_rng`` (a ``uint64[1]`` stream) the agent draws from it and "matching" counts equal actions
     only; it carries its own memory from decision to decision, or, with ``recorded_memory``, starts each
-    decision from the recorded ``memory_before`` (how traces/README.md's 69.6-70.6% band was measured).
+    decision from the recorded ``memory_before`` (how docs/reference/traces.md's 69.6-70.6% band was measured).
     """
     s = state_from_json(ep["init"])
     ws = new_workspace()

@@ -589,3 +589,19 @@ def step_reset_games(g: SimpleNamespace, actions: np.ndarray) -> tuple[SimpleNam
         if n:
             safe_action_mask_batch(root.state, root.seat, g.safe_mem, root.safe_mask)
     return out, (root if n else None)
+
+
+RESTART_KEYS = ("obs", "state", "seat", "mask", "safe_mask")  # what a fresh game replaces in a step's outputs
+
+
+def step_restart_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespace:
+    """:func:`step_reset_games` for a caller that plays on: the step's outputs of all B games, where each game the
+    step ended has its fresh game's ``RESTART_KEYS`` (observation, state, seat, action and safe masks) in place of
+    its final ones; the step's reward, done, outcome and episode figures stay those of the ended game."""
+    out, root = step_reset_games(g, actions)
+    if root is not None:
+        done = out.done[:, 0]
+        for key in RESTART_KEYS:
+            getattr(out, key)[done] = getattr(root, key)[done]
+    return out
+

@@ -1,9 +1,9 @@
 """Replay reference trace files through the simulator and report how many transitions match.
 
 Usage: ``python -m pomrl.sim.conformance FILE...`` (``.jsonl`` or ``.jsonl.gz``, one episode per line, format in
-traces/README.md). One line per file, then the last line ``conformance: M/N transitions match``; exit status 0
-iff M == N. Comparison rules follow traces/README.md: step_count, board, agents and bombs (in order) exact, flames
-as a sorted multiset, items as a map, and the rewards, done, result and winners of every step.
+docs/reference/traces.md). One line per file, then the last line ``conformance: M/N transitions match``; exit
+status 0 iff M == N. Comparison rules follow docs/reference/traces.md: step_count, board, agents and bombs (in
+order) exact, flames as a sorted multiset, items as a map, and the rewards, done, result and winners of every step.
 """
 
 from __future__ import annotations

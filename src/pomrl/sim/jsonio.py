@@ -1,4 +1,4 @@
-"""State JSON in and out: the trace ``State`` format (traces/README.md) and the reference's ``get_json_info``
+"""State JSON in and out: the trace ``State`` format (docs/reference/traces.md) and the reference's ``get_json_info``
 format (every value a JSON-encoded string, rules.md §8).
 
 Everything is validated in Python before it reaches compiled code: a malformed state raises ``ValueError`` whose
@@ -239,7 +239,8 @@ def state_to_reference_json(s: np.ndarray, intended_actions: list[int] | None = 
 
 
 def canonical(d: dict) -> dict:
-    """A trace State normalised for comparison (traces/README.md): flames as a sorted multiset, items as a map."""
+    """A trace State normalised for comparison (docs/reference/traces.md): flames as a sorted multiset, items as a
+    map."""
     return {
         "step_count": d["step_count"],
         "board": d["board"],
