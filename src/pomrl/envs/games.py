@@ -604,4 +604,3 @@ def step_restart_games(g: SimpleNamespace, actions: np.ndarray) -> SimpleNamespa
         for key in RESTART_KEYS:
             getattr(out, key)[done] = getattr(root, key)[done]
     return out
-
