@@ -134,10 +134,6 @@ def step_ws(s, a0, a1, ws):
     ``ws`` is a workspace from :func:`new_workspace`. Raises ``OverflowError`` if a bomb would be laid
     into a full bomb list (cannot happen in real play, see constants).
     """
-    board = s[OFF_BOARD : OFF_BOARD + NCELLS]
-    items = s[OFF_ITEMS : OFF_ITEMS + NCELLS]
-    flames = s[OFF_FLAMES : OFF_FLAMES + 3 * NCELLS]
-    bombs = s[OFF_BOMBS : OFF_BOMBS + MAX_BOMBS * BOMB_FIELDS]
     if s[OFF_NBOMBS] >= MAX_BOMBS - 1:
         _check_bomb_capacity(s, a0, a1)
 
@@ -146,23 +142,23 @@ def step_ws(s, a0, a1, ws):
         total = 0
         for c in range(NCELLS):
             b3 = 3 * c
-            n0 = flames[b3]
-            n1 = flames[b3 + 1]
-            n2 = flames[b3 + 2]
+            n0 = s[OFF_FLAMES + b3]
+            n1 = s[OFF_FLAMES + b3 + 1]
+            n2 = s[OFF_FLAMES + b3 + 2]
             if n0 + n1 + n2 == 0:
                 continue
             if n0 > 0:
                 # the first dying flame pops the hidden item onto the board, any further one leaves Passage
-                if n0 == 1 and items[c] != 0:
-                    board[c] = items[c]
+                if n0 == 1 and s[OFF_ITEMS + c] != 0:
+                    s[OFF_BOARD + c] = s[OFF_ITEMS + c]
                 else:
-                    board[c] = PASSAGE
-                items[c] = 0
-            flames[b3] = n1
-            flames[b3 + 1] = n2
-            flames[b3 + 2] = 0
+                    s[OFF_BOARD + c] = PASSAGE
+                s[OFF_ITEMS + c] = 0
+            s[OFF_FLAMES + b3] = n1
+            s[OFF_FLAMES + b3 + 1] = n2
+            s[OFF_FLAMES + b3 + 2] = 0
             if n1 + n2 > 0:
-                board[c] = FLAMES
+                s[OFF_BOARD + c] = FLAMES
                 total += n1 + n2
         s[OFF_NFLAMES] = total
 
@@ -186,29 +182,29 @@ def step_ws(s, a0, a1, ws):
         aid = alive_id0 if i == 0 else alive_id1
         ao = OFF_AGENTS + aid * AGENT_FIELDS
         p = s[ao + A_ROW] * N + s[ao + A_COL]
-        board[p] = PASSAGE
+        s[OFF_BOARD + p] = PASSAGE
         d = p
         act = a0 if aid == 0 else a1
         if act == 5:
             free = True
             for k in range(nb):
-                if bombs[k * BOMB_FIELDS + B_ROW] * N + bombs[k * BOMB_FIELDS + B_COL] == p:
+                if s[OFF_BOMBS + k * BOMB_FIELDS + B_ROW] * N + s[OFF_BOMBS + k * BOMB_FIELDS + B_COL] == p:
                     free = False
                     break
             if free and s[ao + A_AMMO] > 0:
                 s[ao + A_AMMO] -= 1
                 bo = nb * BOMB_FIELDS
-                bombs[bo + B_ROW] = p // N
-                bombs[bo + B_COL] = p % N
-                bombs[bo + B_OWNER] = aid
-                bombs[bo + B_LIFE] = BOMB_LIFE
-                bombs[bo + B_BLAST] = s[ao + A_BLAST]
-                bombs[bo + B_DIR] = 0
+                s[OFF_BOMBS + bo + B_ROW] = p // N
+                s[OFF_BOMBS + bo + B_COL] = p % N
+                s[OFF_BOMBS + bo + B_OWNER] = aid
+                s[OFF_BOMBS + bo + B_LIFE] = BOMB_LIFE
+                s[OFF_BOMBS + bo + B_BLAST] = s[ao + A_BLAST]
+                s[OFF_BOMBS + bo + B_DIR] = 0
                 nb += 1
                 s[OFF_NBOMBS] = nb
         elif act >= 1 and act <= 4:
             t = _target(p, act)
-            if t >= 0 and board[t] != RIGID and board[t] != WOOD:
+            if t >= 0 and s[OFF_BOARD + t] != RIGID and s[OFF_BOARD + t] != WOOD:
                 d = t
         if i == 0:
             pos0 = p
@@ -218,37 +214,29 @@ def step_ws(s, a0, a1, ws):
             des1 = d
 
     # ---- 6.3 bombs: clear their cells, choose intended cells ----
-    bdes = ws[_W_BDES : _W_BDES + MAX_BOMBS]
-    bpos = ws[_W_BPOS : _W_BPOS + MAX_BOMBS]
-    kicked_by = ws[_W_KICKEDBY : _W_KICKEDBY + MAX_BOMBS]
     any_move = des0 != pos0 or des1 != pos1
     for k in range(nb):
         bo = k * BOMB_FIELDS
-        p = bombs[bo + B_ROW] * N + bombs[bo + B_COL]
-        board[p] = PASSAGE
-        bpos[k] = p
-        bdes[k] = p
-        kicked_by[k] = -1
-        dr = bombs[bo + B_DIR]
+        p = s[OFF_BOMBS + bo + B_ROW] * N + s[OFF_BOMBS + bo + B_COL]
+        s[OFF_BOARD + p] = PASSAGE
+        ws[_W_BPOS + k] = p
+        ws[_W_BDES + k] = p
+        ws[_W_KICKEDBY + k] = -1
+        dr = s[OFF_BOMBS + bo + B_DIR]
         if dr != 0:
             t = _target(p, dr)
             if t >= 0:
-                v = board[t]
+                v = s[OFF_BOARD + t]
                 if not _is_powerup(v) and v != RIGID and v != WOOD:
-                    bdes[k] = t
+                    ws[_W_BDES + k] = t
                     any_move = True
 
     kick_of0 = -1
     kick_of1 = -1
     if any_move:
-        occa = ws[_W_OCCA : _W_OCCA + NCELLS]
-        occb = ws[_W_OCCB : _W_OCCB + NCELLS]
-        occa[:] = 0
-        occb[:] = 0
+        for z in range(2 * NCELLS):  # occa and occb, adjacent in the workspace
+            ws[_W_OCCA + z] = 0
         # ---- 6.4 swaps (edge crossings) ----
-        cross_e = ws[_W_CROSS_E : _W_CROSS_E + MAX_BOMBS + 2]
-        cross_i = ws[_W_CROSS_I : _W_CROSS_I + MAX_BOMBS + 2]
-        cross_a = ws[_W_CROSS_A : _W_CROSS_A + MAX_BOMBS + 2]
         ncross = 0
         for i in range(na):
             p = pos0 if i == 0 else pos1
@@ -257,7 +245,7 @@ def step_ws(s, a0, a1, ws):
                 e = min(p, d) * NCELLS + max(p, d)
                 found = -1
                 for x in range(ncross):
-                    if cross_e[x] == e:
+                    if ws[_W_CROSS_E + x] == e:
                         found = x
                         break
                 if found >= 0:
@@ -265,63 +253,62 @@ def step_ws(s, a0, a1, ws):
                     des1 = pos1
                     des0 = pos0
                 else:
-                    cross_e[ncross] = e
-                    cross_i[ncross] = i
-                    cross_a[ncross] = 1
+                    ws[_W_CROSS_E + ncross] = e
+                    ws[_W_CROSS_I + ncross] = i
+                    ws[_W_CROSS_A + ncross] = 1
                     ncross += 1
         for k in range(nb):
-            if bdes[k] != bpos[k]:
-                e = min(bpos[k], bdes[k]) * NCELLS + max(bpos[k], bdes[k])
+            if ws[_W_BDES + k] != ws[_W_BPOS + k]:
+                e = min(ws[_W_BPOS + k], ws[_W_BDES + k]) * NCELLS + max(ws[_W_BPOS + k], ws[_W_BDES + k])
                 found = -1
                 for x in range(ncross):
-                    if cross_e[x] == e:
+                    if ws[_W_CROSS_E + x] == e:
                         found = x
                         break
                 if found >= 0:
-                    bdes[k] = bpos[k]
-                    if cross_a[found] == 0:
-                        j = cross_i[found]
-                        bdes[j] = bpos[j]  # bomb-bomb swap: both stay
+                    ws[_W_BDES + k] = ws[_W_BPOS + k]
+                    if ws[_W_CROSS_A + found] == 0:
+                        j = ws[_W_CROSS_I + found]
+                        ws[_W_BDES + j] = ws[_W_BPOS + j]  # bomb-bomb swap: both stay
                     # bomb-agent swap: only the bomb is sent back
                 else:
-                    cross_e[ncross] = e
-                    cross_i[ncross] = k
-                    cross_a[ncross] = 0
+                    ws[_W_CROSS_E + ncross] = e
+                    ws[_W_CROSS_I + ncross] = k
+                    ws[_W_CROSS_A + ncross] = 0
                     ncross += 1
 
         # ---- 6.5 same-target conflicts (loop A) ----
         if na > 0:
-            occa[des0] += 1
+            ws[_W_OCCA + des0] += 1
         if na > 1:
-            occa[des1] += 1
+            ws[_W_OCCA + des1] += 1
         for k in range(nb):
-            occb[bdes[k]] += 1
+            ws[_W_OCCB + ws[_W_BDES + k]] += 1
         changed = True
         while changed:
             changed = False
-            if na > 0 and des0 != pos0 and (occa[des0] > 1 or occb[des0] > 1):
+            if na > 0 and des0 != pos0 and (ws[_W_OCCA + des0] > 1 or ws[_W_OCCB + des0] > 1):
                 des0 = pos0
-                occa[pos0] += 1
+                ws[_W_OCCA + pos0] += 1
                 changed = True
-            if na > 1 and des1 != pos1 and (occa[des1] > 1 or occb[des1] > 1):
+            if na > 1 and des1 != pos1 and (ws[_W_OCCA + des1] > 1 or ws[_W_OCCB + des1] > 1):
                 des1 = pos1
-                occa[pos1] += 1
+                ws[_W_OCCA + pos1] += 1
                 changed = True
             for k in range(nb):
-                if bdes[k] != bpos[k] and (occb[bdes[k]] > 1 or occa[bdes[k]] > 1):
-                    bdes[k] = bpos[k]
-                    occb[bpos[k]] += 1
+                d = ws[_W_BDES + k]
+                if d != ws[_W_BPOS + k] and (ws[_W_OCCB + d] > 1 or ws[_W_OCCA + d] > 1):
+                    ws[_W_BDES + k] = ws[_W_BPOS + k]
+                    ws[_W_OCCB + ws[_W_BPOS + k]] += 1
                     changed = True
 
         # ---- 6.6 agent-bomb contacts and kicks ----
-        delb_k = ws[_W_DELB_K : _W_DELB_K + MAX_BOMBS]
-        delb_p = ws[_W_DELB_P : _W_DELB_P + MAX_BOMBS]
         ndelb = 0
         dela0 = -1  # delayed agent reverts: positions to restore for agent index 0 / 1 (-1 = none)
         dela1 = -1
         for k in range(nb):
-            d = bdes[k]
-            if occa[d] == 0:
+            d = ws[_W_BDES + k]
+            if ws[_W_OCCA + d] == 0:
                 continue
             i = -1
             if na > 0 and des0 == d:
@@ -332,16 +319,16 @@ def step_ws(s, a0, a1, ws):
                 continue
             pi = pos0 if i == 0 else pos1
             if d == pi:
-                if d != bpos[k]:
-                    delb_k[ndelb] = k
-                    delb_p[ndelb] = bpos[k]
+                if d != ws[_W_BPOS + k]:
+                    ws[_W_DELB_K + ndelb] = k
+                    ws[_W_DELB_P + ndelb] = ws[_W_BPOS + k]
                     ndelb += 1
                 continue
             aid = alive_id0 if i == 0 else alive_id1
             ao = OFF_AGENTS + aid * AGENT_FIELDS
             if s[ao + A_KICK] == 0:
-                delb_k[ndelb] = k
-                delb_p[ndelb] = bpos[k]
+                ws[_W_DELB_K + ndelb] = k
+                ws[_W_DELB_P + ndelb] = ws[_W_BPOS + k]
                 ndelb += 1
                 if i == 0:
                     dela0 = pi
@@ -352,36 +339,36 @@ def step_ws(s, a0, a1, ws):
             t = _target(d, dr)
             ok = t >= 0
             if ok:
-                v = board[t]
-                ok = occa[t] == 0 and occb[t] == 0 and not _is_powerup(v) and v != RIGID and v != WOOD
+                v = s[OFF_BOARD + t]
+                ok = ws[_W_OCCA + t] == 0 and ws[_W_OCCB + t] == 0 and not _is_powerup(v) and v != RIGID and v != WOOD
             if ok:
-                occb[d] = 0
-                delb_k[ndelb] = k
-                delb_p[ndelb] = t
+                ws[_W_OCCB + d] = 0
+                ws[_W_DELB_K + ndelb] = k
+                ws[_W_DELB_P + ndelb] = t
                 ndelb += 1
-                kicked_by[k] = i
+                ws[_W_KICKEDBY + k] = i
                 if i == 0:
                     kick_of0 = k
                 else:
                     kick_of1 = k
-                bombs[k * BOMB_FIELDS + B_DIR] = dr
+                s[OFF_BOMBS + k * BOMB_FIELDS + B_DIR] = dr
             else:
-                delb_k[ndelb] = k
-                delb_p[ndelb] = bpos[k]
+                ws[_W_DELB_K + ndelb] = k
+                ws[_W_DELB_P + ndelb] = ws[_W_BPOS + k]
                 ndelb += 1
                 if i == 0:
                     dela0 = pi
                 else:
                     dela1 = pi
         for x in range(ndelb):
-            bdes[delb_k[x]] = delb_p[x]
-            occb[delb_p[x]] += 1
+            ws[_W_BDES + ws[_W_DELB_K + x]] = ws[_W_DELB_P + x]
+            ws[_W_OCCB + ws[_W_DELB_P + x]] += 1
         if dela0 >= 0:
             des0 = dela0
-            occa[dela0] += 1
+            ws[_W_OCCA + dela0] += 1
         if dela1 >= 0:
             des1 = dela1
-            occa[dela1] += 1
+            ws[_W_OCCA + dela1] += 1
 
         # ---- 6.7 late conflicts (loop B) ----
         if ndelb > 0 or dela0 >= 0 or dela1 >= 0:
@@ -391,12 +378,12 @@ def step_ws(s, a0, a1, ws):
                 for i in range(na):
                     p = pos0 if i == 0 else pos1
                     d = des0 if i == 0 else des1
-                    if d != p and (occa[d] > 1 or occb[d] != 0):
+                    if d != p and (ws[_W_OCCA + d] > 1 or ws[_W_OCCB + d] != 0):
                         ko = kick_of0 if i == 0 else kick_of1
                         if ko >= 0:
-                            kicked_by[ko] = -1
-                            bdes[ko] = bpos[ko]
-                            occb[bpos[ko]] += 1
+                            ws[_W_KICKEDBY + ko] = -1
+                            ws[_W_BDES + ko] = ws[_W_BPOS + ko]
+                            ws[_W_OCCB + ws[_W_BPOS + ko]] += 1
                             if i == 0:
                                 kick_of0 = -1
                             else:
@@ -405,36 +392,36 @@ def step_ws(s, a0, a1, ws):
                             des0 = pos0
                         else:
                             des1 = pos1
-                        occa[p] += 1
+                        ws[_W_OCCA + p] += 1
                         changed = True
                 for k in range(nb):
-                    d = bdes[k]
-                    if d == bpos[k] and kicked_by[k] < 0:
+                    d = ws[_W_BDES + k]
+                    if d == ws[_W_BPOS + k] and ws[_W_KICKEDBY + k] < 0:
                         continue
-                    if occb[d] > 1 or occa[d] != 0:
-                        bdes[k] = bpos[k]
-                        occb[bpos[k]] += 1
+                    if ws[_W_OCCB + d] > 1 or ws[_W_OCCA + d] != 0:
+                        ws[_W_BDES + k] = ws[_W_BPOS + k]
+                        ws[_W_OCCB + ws[_W_BPOS + k]] += 1
                         changed = True
-                        i = kicked_by[k]
+                        i = ws[_W_KICKEDBY + k]
                         if i >= 0:
-                            kicked_by[k] = -1
+                            ws[_W_KICKEDBY + k] = -1
                             if i == 0:
                                 kick_of0 = -1
                                 des0 = pos0
-                                occa[pos0] += 1
+                                ws[_W_OCCA + pos0] += 1
                             else:
                                 kick_of1 = -1
                                 des1 = pos1
-                                occa[pos1] += 1
+                                ws[_W_OCCA + pos1] += 1
 
     # ---- 6.8 apply movement, then pick-ups ----
     for k in range(nb):
         bo = k * BOMB_FIELDS
-        if bdes[k] == bpos[k] and kicked_by[k] < 0:
-            bombs[bo + B_DIR] = 0
+        if ws[_W_BDES + k] == ws[_W_BPOS + k] and ws[_W_KICKEDBY + k] < 0:
+            s[OFF_BOMBS + bo + B_DIR] = 0
         else:
-            bombs[bo + B_ROW] = bdes[k] // N
-            bombs[bo + B_COL] = bdes[k] % N
+            s[OFF_BOMBS + bo + B_ROW] = ws[_W_BDES + k] // N
+            s[OFF_BOMBS + bo + B_COL] = ws[_W_BDES + k] % N
     for i in range(na):
         p = pos0 if i == 0 else pos1
         d = des0 if i == 0 else des1
@@ -443,7 +430,7 @@ def step_ws(s, a0, a1, ws):
             ao = OFF_AGENTS + aid * AGENT_FIELDS
             s[ao + A_ROW] = d // N
             s[ao + A_COL] = d % N
-            v = board[d]
+            v = s[OFF_BOARD + d]
             if v == EXTRA_BOMB:
                 s[ao + A_AMMO] = min(s[ao + A_AMMO] + 1, AMMO_CAP)
             elif v == INCR_RANGE:
@@ -455,28 +442,28 @@ def step_ws(s, a0, a1, ws):
     explode = False
     for k in range(nb):
         bo = k * BOMB_FIELDS
-        bombs[bo + B_LIFE] -= 1
-        if bombs[bo + B_LIFE] == 0:
+        s[OFF_BOMBS + bo + B_LIFE] -= 1
+        if s[OFF_BOMBS + bo + B_LIFE] == 0:
             explode = True
-        elif board[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] == FLAMES:
-            bombs[bo + B_LIFE] = 0
+        elif s[OFF_BOARD + s[OFF_BOMBS + bo + B_ROW] * N + s[OFF_BOMBS + bo + B_COL]] == FLAMES:
+            s[OFF_BOMBS + bo + B_LIFE] = 0
             explode = True
     any_blast = explode
     if explode:
-        blast = ws[_W_BLAST : _W_BLAST + NCELLS]
-        blast[:] = 0
+        for z in range(NCELLS):
+            ws[_W_BLAST + z] = 0
         while explode:
             explode = False
             for k in range(nb):
                 bo = k * BOMB_FIELDS
-                if bombs[bo + B_LIFE] != 0:
+                if s[OFF_BOMBS + bo + B_LIFE] != 0:
                     continue
-                oo = OFF_AGENTS + bombs[bo + B_OWNER] * AGENT_FIELDS + A_AMMO
+                oo = OFF_AGENTS + s[OFF_BOMBS + bo + B_OWNER] * AGENT_FIELDS + A_AMMO
                 s[oo] = min(s[oo] + 1, AMMO_CAP)
-                br = bombs[bo + B_ROW]
-                bc = bombs[bo + B_COL]
-                blast[br * N + bc] = 1
-                reach = bombs[bo + B_BLAST]
+                br = s[OFF_BOMBS + bo + B_ROW]
+                bc = s[OFF_BOMBS + bo + B_COL]
+                ws[_W_BLAST + br * N + bc] = 1
+                reach = s[OFF_BOMBS + bo + B_BLAST]
                 for dr in range(1, 5):
                     for dist in range(1, reach):
                         r = br + _DR[dr] * dist
@@ -484,57 +471,56 @@ def step_ws(s, a0, a1, ws):
                         if r < 0 or r >= N or c < 0 or c >= N:
                             break
                         cell = r * N + c
-                        v = board[cell]
+                        v = s[OFF_BOARD + cell]
                         if v == RIGID:
                             break
-                        blast[cell] = 1
+                        ws[_W_BLAST + cell] = 1
                         if v == WOOD:
                             break
             # remove exploded bombs, keeping the order of the rest
             w = 0
             for k in range(nb):
                 bo = k * BOMB_FIELDS
-                if bombs[bo + B_LIFE] == 0:
+                if s[OFF_BOMBS + bo + B_LIFE] == 0:
                     continue
                 if w != k:
                     wo = w * BOMB_FIELDS
                     for f in range(BOMB_FIELDS):
-                        bombs[wo + f] = bombs[bo + f]
+                        s[OFF_BOMBS + wo + f] = s[OFF_BOMBS + bo + f]
                 w += 1
             for f in range(w * BOMB_FIELDS, nb * BOMB_FIELDS):
-                bombs[f] = 0  # freed slots are zero, so equal games have equal state vectors
+                s[OFF_BOMBS + f] = 0  # freed slots are zero, so equal games have equal state vectors
             nb = w
             s[OFF_NBOMBS] = nb
             for k in range(nb):
                 bo = k * BOMB_FIELDS
-                if blast[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] != 0:
-                    bombs[bo + B_LIFE] = 0
+                if ws[_W_BLAST + s[OFF_BOMBS + bo + B_ROW] * N + s[OFF_BOMBS + bo + B_COL]] != 0:
+                    s[OFF_BOMBS + bo + B_LIFE] = 0
                     explode = True
 
     # ---- 6.10 redraw and deaths ----
     for k in range(nb):
         bo = k * BOMB_FIELDS
-        board[bombs[bo + B_ROW] * N + bombs[bo + B_COL]] = BOMB
+        s[OFF_BOARD + s[OFF_BOMBS + bo + B_ROW] * N + s[OFF_BOMBS + bo + B_COL]] = BOMB
     if any_blast:
-        blast = ws[_W_BLAST : _W_BLAST + NCELLS]
         added = 0
         for c in range(NCELLS):
-            if blast[c] != 0:
-                flames[3 * c + 2] += 1
+            if ws[_W_BLAST + c] != 0:
+                s[OFF_FLAMES + 3 * c + 2] += 1
                 added += 1
         s[OFF_NFLAMES] += added
     if s[OFF_NFLAMES] > 0:
         for c in range(NCELLS):
-            if flames[3 * c] + flames[3 * c + 1] + flames[3 * c + 2] > 0:
-                board[c] = FLAMES
+            if s[OFF_FLAMES + 3 * c] + s[OFF_FLAMES + 3 * c + 1] + s[OFF_FLAMES + 3 * c + 2] > 0:
+                s[OFF_BOARD + c] = FLAMES
     for i in range(na):
         aid = alive_id0 if i == 0 else alive_id1
         ao = OFF_AGENTS + aid * AGENT_FIELDS
         p = s[ao + A_ROW] * N + s[ao + A_COL]
-        if board[p] == FLAMES:
+        if s[OFF_BOARD + p] == FLAMES:
             s[ao + A_ALIVE] = 0
         else:
-            board[p] = AGENT0 + aid
+            s[OFF_BOARD + p] = AGENT0 + aid
     s[OFF_STEP] += 1
 
 
