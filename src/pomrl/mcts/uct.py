@@ -141,7 +141,7 @@ class SearchWorkspace:
 # nothing inside compiled code, and two swapped arrays read as a wrong name at the call site.
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val):
     """The modelled opponent's action: ``randint(rng, 6)`` for the random model (the paper), a draw from the
     learned model (weights ``opp_net``, scratch ``opp_idx`` / ``opp_val``) for LEARNED, else the agent's."""
@@ -154,7 +154,7 @@ def _opp_action(st, seat, opp_kind, opp_mem, rng, opp_net, opp_idx, opp_val):
     return agent_act(opp_kind, st, 1 - seat, opp_mem, rng)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step_pair(st, seat, a_me, a_op, sim_ws):
     if seat == 0:
         step_ws(st, a_me, a_op, sim_ws)
