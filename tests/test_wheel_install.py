@@ -147,13 +147,11 @@ def test_the_installed_package_runs_from_anywhere(venv):
     row = next(line for line in p.stdout.splitlines() if line.startswith("simple_agent_act_us"))
     assert "Python " in row, row  # the reference figures ship with the package (pomrl/data/reference_speed.json)
 
-    # the train group's config path (pomrl.config.compose, as pomrl.a3c.benchmark composes its runs) from the
+    # the train group's config (pomrl.a3c.benchmark.bench_config composes and validates its runs) from the
     # installed package, without timing a training run
     code = (
-        "from pomrl.a3c.benchmark import _compose\n"
-        "from pomrl.a3c.config import validate_train_config\n"
-        "cfg = _compose('total_frames=0', 'time_limit_s=5', 'k=1', 'opp=simple')\n"
-        "validate_train_config(cfg)\n"
+        "from pomrl.a3c.benchmark import bench_config\n"
+        "cfg = bench_config(5, 'k=1', 'opp=simple')\n"
         "print('composed', cfg['k'], cfg['opp']['name'], cfg['algo']['collect'])\n"
     )
     assert run("-c", code).stdout.startswith("composed 1 simple "), code

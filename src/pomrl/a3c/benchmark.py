@@ -2,8 +2,9 @@
 
 ``train_frames_per_s``: plain A3C against Static, the paper's network, 2 worker processes (one per core of the
 target machine) with the default config (``env.num_envs`` games each, ``algo.t_max`` steps per update).
-``train_frames_per_s_k1``: the same with rank 0 a demonstrator (UCT, 75 rollouts). Frames are learner env steps
-summed over all games and workers; the rate is taken between the first metrics row after a warm-up and the last
+``train_frames_per_s_k1``: the same with rank 0 a demonstrator (UCT, 75 rollouts); ``demo_frames_per_s`` is that
+demonstrator worker's own share of it (the ``demo/frames`` column). Frames are learner env steps summed over all
+games and workers; the rate is taken between the first metrics row after a warm-up and the last
 row (worker start-up, imports and numba cache loads excluded). On a shared machine the figures are depressed by
 whatever else runs: the load average at the start is part of the reference text.
 """
@@ -13,33 +14,41 @@ from __future__ import annotations
 import os
 import tempfile
 
+import numpy as np
+
 from ..a3c.metrics import read_metrics
 
-TARGET_FPS = 5000.0
+#: issue 13's targets, shown in the bench table's target column
+TARGETS = {"train_frames_per_s": ">= 20,000", "train_frames_per_s_k1": ">= 15,000", "demo_frames_per_s": ">= 5,000"}
 
 
-def _compose(*overrides: str) -> dict:
+def bench_config(seconds: float, *overrides: str) -> dict:
+    """The validated config of a ``seconds``-long timed training run (no checkpoints, no evaluation)."""
     from ..config import compose
-
-    return compose("config", overrides)
-
-
-def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tuple[float, float, dict]:
-    """Run a time-limited training with ``overrides``; returns (frames/s after warm-up, frames per worker
-    CPU-second over the same rows, config)."""
     from .config import validate_train_config
-    from .runner import run_training
 
-    cfg = _compose(
-        "total_frames=0",
-        f"time_limit_s={seconds + warmup_s}",
-        "log_every_s=2",
-        "checkpoint_every_s=100000",
-        "progress=false",
-        "eval_games=0",  # no end-of-run evaluation: only training is timed
-        *overrides,
+    cfg = compose(
+        "config",
+        [
+            "total_frames=0",
+            f"time_limit_s={seconds}",
+            "log_every_s=2",
+            "checkpoint_every_s=100000",
+            "progress=false",
+            "eval_games=0",  # no end-of-run evaluation: only training is timed
+            *overrides,
+        ],
     )
     validate_train_config(cfg)
+    return cfg
+
+
+def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tuple[float, float, float, dict]:
+    """Run a time-limited training with ``overrides``; returns (frames/s after warm-up, frames per worker
+    CPU-second over the same rows, the demonstrators' frames/s over the same rows, config)."""
+    from .runner import run_training
+
+    cfg = bench_config(seconds + warmup_s, *overrides)
     with tempfile.TemporaryDirectory(prefix="pomrl-bench-") as d, open(os.devnull, "w") as devnull:
         res = run_training(cfg, d, stream=devnull)
         if res.status != "finished":
@@ -49,8 +58,10 @@ def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tupl
     start = next((i for i in range(len(frames)) if frames[i] > 0 and wall[i] >= wall[0] + warmup_s), None)
     if start is None or start >= len(frames) - 1:
         start = 0
-    df = frames[-1] - frames[start]
-    return float(df / max(wall[-1] - wall[start], 1e-9)), float(df / max(cpu[-1] - cpu[start], 1e-9)), cfg
+    df, dt = frames[-1] - frames[start], max(wall[-1] - wall[start], 1e-9)
+    demo = m.get("demo/frames")
+    ddemo = 0.0 if demo is None else float(np.nan_to_num(demo[-1]) - np.nan_to_num(demo[start]))
+    return float(df / dt), float(df / max(cpu[-1] - cpu[start], 1e-9)), ddemo / dt, cfg
 
 
 def run(quick: bool = False) -> dict[str, dict]:
@@ -62,13 +73,20 @@ def run(quick: bool = False) -> dict[str, dict]:
         ("train_frames_per_s_k1", "PI-A3C k=1 (75 rollouts)", ("k=1", "rollouts=75")),
     ):
         load = os.getloadavg()[0]
-        fps, per_cpu_s, cfg = measure_fps(seconds, *overrides, "workers=2", "opp=static")
+        fps, per_cpu_s, demo_fps, cfg = measure_fps(seconds, *overrides, "workers=2", "opp=static")
         shape = f"2 workers x {cfg['env']['num_envs']} games, t_max {cfg['algo']['t_max']}"
         out[name] = {
             "value": fps,
             "unit": "frames/s",
-            "target": f">= {TARGET_FPS:,.0f}" if name == "train_frames_per_s" else None,
+            "target": TARGETS[name],
             "reference": f"{what} vs Static, {shape}; load avg {load:.1f} at start; "
             f"{2 * per_cpu_s:,.0f} with 2 whole cores (frames per worker CPU-s x 2)",
         }
+        if cfg["k"] > 0:
+            out["demo_frames_per_s"] = {
+                "value": demo_fps,
+                "unit": "frames/s",
+                "target": TARGETS["demo_frames_per_s"],
+                "reference": f"the demonstrator worker's own frames in {name}'s run",
+            }
     return out

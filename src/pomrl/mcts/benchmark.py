@@ -114,13 +114,13 @@ def run(quick: bool = False) -> dict:
         "mcts_move_ms_75": {
             "value": ms75,
             "unit": "ms",
-            "target": "<= 1",
+            "target": "<= 0.25",
             "reference": "toy numba model 0.15 ms (torchrl-notes §4)",
         },
         "mcts_move_ms_150": {
             "value": ms150,
             "unit": "ms",
-            "target": "<= 2",
+            "target": "<= 0.5",
             "reference": "toy numba model 0.30 ms (torchrl-notes §4)",
         },
         "mcts_rollouts_per_s": {

@@ -131,7 +131,7 @@ def run(quick: bool = False) -> dict[str, dict]:
     mean_len = _rollouts(roots, n_roll, 25, make_rng(4), ws, s) / n_roll
     ref = "ref Python ~41,000 ns; C++ ~150 ns"
     return {
-        "sim_step_ns": {"value": step_ns, "unit": "ns", "target": "<= 300", "reference": ref},
+        "sim_step_ns": {"value": step_ns, "unit": "ns", "target": "<= 150", "reference": ref},
         "sim_copy_ns": {
             "value": t_copy * 1e9,
             "unit": "ns",
