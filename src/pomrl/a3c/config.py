@@ -201,6 +201,14 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
         raise ValueError("algo.rollout is now algo.collect (loop | collector)")
     if algo.get("collect") not in COLLECT_MODES:
         raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
+    reuse = algo.get("reuse_acting_graph", False)
+    if not isinstance(reuse, bool):
+        raise ValueError(f"algo.reuse_acting_graph must be true | false, got {reuse!r}")
+    if reuse and algo["collect"] != "loop":
+        raise ValueError(
+            f"algo.reuse_acting_graph=true needs algo.collect=loop (the acting pass keeps its graph for the loss "
+            f"only in the worker's own loop), got algo.collect={algo['collect']}"
+        )
     _check_model(cfg["model"])
     _check_danger_planes(cfg)
     _check_init_key(cfg)
@@ -365,7 +373,8 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], pre
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
     added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
-    0 before training read danger planes), so a run saved before a rename or an addition resumes."""
+    0 before training read danger planes; ``algo.reuse_acting_graph: false``), so a run saved before a rename or
+    an addition resumes."""
     saved = dict(saved)
     saved.setdefault("init", None)
     env = saved.get("env")
@@ -378,6 +387,8 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
         algo = dict(algo)
         algo["collect"] = algo.pop("rollout")
         saved["algo"] = algo
+    if isinstance(algo, Mapping) and "reuse_acting_graph" not in algo:
+        saved["algo"] = {**algo, "reuse_acting_graph": False}
     return saved
 
 

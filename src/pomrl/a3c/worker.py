@@ -12,7 +12,9 @@ The worker function :func:`run_worker` is module-level so that ``spawn`` can pic
    the shared parameters' grads at the local grads; step the shared Adam; count frames and episodes; report to
    the parent, with the update's loss terms and its phase times (``collect_s``: weight copy, acting / search and
    env steps; ``loss_s``: loss forward, backward and clipping, replay sampling included; ``push_s``: waiting for
-   ``algo.lock_updates``, the gradient push and the shared Adam step; wall seconds);
+   ``algo.lock_updates``, the gradient push and the shared Adam step; wall seconds); with
+   ``algo.reuse_acting_graph`` (model-free workers only, :func:`reuses_acting_graph`) the acting pass keeps the
+   trunk's graph and the loss reads its ``hidden`` instead of running the trunk on the window again;
 3. stops when the parent raises the stop flag or the global frame budget is spent.
 
 Errors are reported to the parent as ``("error", rank, traceback)``; SIGINT is ignored (the parent handles
@@ -26,7 +28,7 @@ import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,6 +105,13 @@ def step_keys(
         root += ["mcts_visits", "mcts_values"]
     root += [k for k in extra[0] if k not in root]
     return root, list(NEXT_KEYS) + [k for k in extra[1] if k not in NEXT_KEYS]
+
+
+def reuses_acting_graph(algo: Mapping[str, Any], is_demo: bool) -> bool:
+    """Whether a worker's loss reuses its acting pass's trunk graph (``algo.reuse_acting_graph``): model-free
+    workers only; a demonstrator acts with the planner, so it has no acting trunk pass and its loss runs the
+    trunk as usual (the option is ignored there)."""
+    return bool(algo.get("reuse_acting_graph", False)) and not is_demo
 
 
 def collect_window(
@@ -195,10 +204,11 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     losses = make_a3c_losses(model, algo, imitation_mask="planner_step" if danger else None)
     masked = bool(cfg["model"].get("masked_actions", False))
     safe = cfg["model"].get("action_filter", "none") == "safe"
+    reuse = reuses_acting_graph(algo, spec.is_demo)  # algo.reuse_acting_graph (needs algo.collect=loop)
     if spec.is_demo:
         behaviour = spec.demo_factory(cfg, int(seeds[2]), model)
     else:
-        behaviour = ActingPolicy(model, masked=masked, safe=safe)
+        behaviour = ActingPolicy(model, masked=masked, safe=safe, keep_graph=reuse)
     window_logs = getattr(behaviour, "window_logs", None)  # the demonstrator's own figures of a window
     t_max = int(algo["t_max"])
     demo_share = float(algo.get("demo_share", 0.0) or 0.0)
@@ -212,6 +222,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
     leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
     use_collector = algo.get("collect", "loop") == "collector"
+    if reuse and use_collector:
+        raise ValueError("algo.reuse_acting_graph=true needs algo.collect=loop")
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
         batches = iter(collector)
@@ -236,7 +248,10 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 if spec.is_demo:
                     replay.write(batch, losses.imitation.tensor_keys.mask)
                 replay_batch, replay_w = replay.minibatch(counters.frames.value)
-            loss, logs = a3c_loss(losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w)
+            hidden = behaviour.take_hidden() if reuse else None  # the acting pass's trunk output, with its graph
+            loss, logs = a3c_loss(
+                losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w, hidden=hidden
+            )
             if spec.is_demo and demo_share > 0:  # algo.demo_share: the paper's demonstrator share on few workers
                 logs["demo_weight"] = demo_share_weight(demo_share, counters.demo_fraction())
                 loss = loss * logs["demo_weight"]

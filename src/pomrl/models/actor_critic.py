@@ -320,19 +320,45 @@ class ActingPolicy(TensorDictModuleBase):
     "safe"`` (the same masks as the distribution, :func:`policy_mask`). ``leak`` (``algo.filter_leak``, set by the
     worker before each window): on that share of the steps (drawn per game) the safe-action filter is open, and
     the step's ``safe_mask`` is overwritten with all-true, so the loss sees the distribution the step acted with.
+
+    ``keep_graph`` (``algo.reuse_acting_graph``): the trunk runs with grad enabled (even under ``torch.no_grad``)
+    and each call's ``hidden`` is kept with its autograd graph; :meth:`take_hidden` returns the kept steps
+    stacked ``[B, T, hidden]`` (time last, as :func:`pomrl.a3c.worker.collect_window` stacks the window) for
+    the loss, which then skips its own trunk pass. The policy head still runs without grad on the detached
+    ``hidden`` (same values), so the sampled actions and the RNG use are those of ``keep_graph=False``.
     """
 
-    def __init__(self, model: ActorValueOperator, masked: bool = False, safe: bool = False) -> None:
+    def __init__(
+        self, model: ActorValueOperator, masked: bool = False, safe: bool = False, keep_graph: bool = False
+    ) -> None:
         super().__init__()
         self.trunk = model.module[0].module
         self.head = model.get_policy_head().module[0].module
         self.masked, self.safe = masked, safe
         self.leak = 0.0  # algo.filter_leak: the share of steps on which the safe-action filter is open (set per window)
+        self.keep_graph = keep_graph
+        self.kept: list[torch.Tensor] = []  # keep_graph: each call's hidden, with its graph, until take_hidden()
         self.in_keys = ["observation"] + (["action_mask"] if masked else []) + (["safe_mask"] if safe else [])
         self.out_keys = ["action"]
 
+    def take_hidden(self) -> torch.Tensor:
+        """The ``hidden`` of the calls since the last take (``keep_graph``), stacked ``[B, T, hidden]`` with their
+        graphs; clears them. ValueError when there are none."""
+        if not self.kept:
+            raise ValueError("ActingPolicy.take_hidden: no kept hidden (keep_graph=False, or no step since the last)")
+        hidden, self.kept = torch.stack(self.kept, dim=-2), []
+        return hidden
+
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        logits = self.head(self.trunk(td.get("observation")))
+        obs = td.get("observation")
+        if self.keep_graph:
+            with torch.enable_grad():
+                hidden = self.trunk(obs)
+            self.kept.append(hidden)
+            with torch.no_grad():
+                logits = self.head(hidden.detach())
+        else:
+            logits = self.head(self.trunk(obs))
         if self.safe:
             safe = td.get("safe_mask")
             if self.leak > 0:  # open the filter on a random share of the steps; the batch keeps the mask acted on

@@ -7,11 +7,12 @@ window: the first step of a window gets a t_max-step return, the last a 1-step r
 the window cuts the sum), and the imitation term is :class:`PlannerImitationLoss`.
 
 The shared trunk runs **once** per update: :func:`a3c_loss` writes ``hidden`` (with its graph) into the batch,
-and the losses are built on the heads that read ``hidden``. ``A2CLoss`` on the full actor and critic would run the
-trunk twice for the loss and twice more for the estimator (``tests/train/test_losses.py`` checks that both give
-the same gradients). The values at ``t+1`` come from the same forward pass (the window's next step), so only the
-window's last next-observation (and next-observations of truncated steps, whose next state is not the following
-row) cost an extra no-grad trunk pass.
+and the losses are built on the heads that read ``hidden``; with ``algo.reuse_acting_graph`` a model-free worker
+passes the acting pass's ``hidden`` (its graph kept) and the loss runs no trunk pass of its own. ``A2CLoss`` on
+the full actor and critic would run the trunk twice for the loss and twice more for the estimator
+(``tests/train/test_losses.py`` checks that both give the same gradients). The values at ``t+1`` come from the
+same forward pass (the window's next step), so only the window's last next-observation (and next-observations of
+truncated steps, whose next state is not the following row) cost an extra no-grad trunk pass.
 """
 
 from __future__ import annotations
@@ -216,6 +217,7 @@ def a3c_loss(
     is_demo: bool,
     replay: TensorDictBase | None = None,
     replay_weight: float = 1.0,
+    hidden: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss of one update on a ``[B, T]`` window (time last) and its logged parts.
 
@@ -232,10 +234,20 @@ def a3c_loss(
     ``replay_loss`` (the weighted term) and ``replay_agreement``, with the safety term ``safety`` (weighted) and
     ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions), and with ``algo.safety_net_coeff``
     the :func:`safety_net_loss` figures, to floats.
+
+    ``hidden`` (``algo.reuse_acting_graph``): the trunk's output on the window's observations ``[B, T, hidden]``,
+    with its graph (the acting pass's, :meth:`pomrl.models.ActingPolicy.take_hidden`); the loss then reads it
+    instead of running the trunk on the window (None: the loss runs the trunk).
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
-    batch = losses.trunk(batch.copy())
+    if hidden is None:
+        batch = losses.trunk(batch.copy())
+    else:
+        if tuple(hidden.shape[:2]) != tuple(batch.batch_size):
+            raise ValueError(f"hidden {list(hidden.shape)} does not fit the batch {list(batch.batch_size)}")
+        batch = batch.copy()
+        batch.set("hidden", hidden)
     logs: dict[str, float] = {}
     total = torch.zeros(())
     if not is_demo or losses.a3c_loss_on_demo:
