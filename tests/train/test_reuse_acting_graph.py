@@ -218,6 +218,9 @@ def test_demonstrator_workers_ignore_the_option():
     assert not worker_mod.reuses_acting_graph({"reuse_acting_graph": True}, is_demo=True)
     assert worker_mod.reuses_acting_graph({"reuse_acting_graph": True}, is_demo=False)
     assert not worker_mod.reuses_acting_graph({}, is_demo=False)
+    # the torchrl Collector path calls the policy outside the worker's window loop: the option is ignored there
+    assert not worker_mod.reuses_acting_graph({"reuse_acting_graph": True, "collect": "collector"}, is_demo=False)
+    validate_train_config(compose_cfg("algo.collect=collector"))  # the default (true) composes with the Collector
 
 
 def test_kept_hidden_is_the_trunk_under_its_autocast():
@@ -259,7 +262,6 @@ def test_a3c_loss_refuses_a_hidden_of_another_shape():
     [
         (["algo.reuse_acting_graph=yes"], "algo.reuse_acting_graph must be true | false, got 'yes'"),
         (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
-        (["algo.reuse_acting_graph=true", "algo.collect=collector"], "algo.reuse_acting_graph=true needs algo.collect"),
     ],
 )
 def test_bad_values_raise_one_line_value_errors(overrides, message):
@@ -270,9 +272,13 @@ def test_bad_values_raise_one_line_value_errors(overrides, message):
 
 def test_the_option_validates_and_a_run_saved_before_it_resumes():
     cfg = compose_cfg()
-    assert cfg["algo"]["reuse_acting_graph"] is False
-    validate_train_config(compose_cfg("algo.reuse_acting_graph=true"))
+    assert cfg["algo"]["reuse_acting_graph"] is True  # the default (measured faster, docs/training.md)
+    validate_train_config(compose_cfg("algo.reuse_acting_graph=false"))
     validate_train_config(compose_cfg("k=1", "algo.reuse_acting_graph=true"))  # demonstrators ignore it
+    # a run saved before the key (computed as false) resumes under today's default: the key changes how the same
+    # gradients are computed, not what is learned, so it is resume-mutable (pomrl.a3c.config.RESUME_MUTABLE)
     old = {**cfg, "algo": {k: v for k, v in cfg["algo"].items() if k != "reuse_acting_graph"}}
-    assert config_differences(old, cfg) == ["algo.reuse_acting_graph"]
-    assert config_differences(upgrade_saved_config(old), cfg) == []
+    assert upgrade_saved_config(old)["algo"]["reuse_acting_graph"] is False
+    assert config_differences(old, cfg) == [] and config_differences(upgrade_saved_config(old), cfg) == []
+    flipped = {**cfg, "algo": {**cfg["algo"], "reuse_acting_graph": False, "lr": 1.0}}
+    assert config_differences(flipped, cfg) == ["algo.lr"]  # only that key is mutable, not the rest of algo

@@ -11,7 +11,8 @@ from ..models import model_options
 from ..objectives import loss_options
 from .demo_replay import replay_options
 
-#: top-level keys a resumed run may change (budgets and reporting); every other key must match the run's
+#: keys a resumed run may change (budgets, reporting, and how the same gradients are computed); every other key
+#: must match the run's
 RESUME_MUTABLE = {
     "total_frames",
     "time_limit_s",
@@ -27,6 +28,7 @@ RESUME_MUTABLE = {
     "eval_modes",
     "eval_action_filter",
     "allow_oversubscribe",
+    "algo.reuse_acting_graph",
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
@@ -204,11 +206,6 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     reuse = algo.get("reuse_acting_graph", False)
     if not isinstance(reuse, bool):
         raise ValueError(f"algo.reuse_acting_graph must be true | false, got {reuse!r}")
-    if reuse and algo["collect"] != "loop":
-        raise ValueError(
-            f"algo.reuse_acting_graph=true needs algo.collect=loop (the acting pass keeps its graph for the loss "
-            f"only in the worker's own loop), got algo.collect={algo['collect']}"
-        )
     _check_model(cfg["model"])
     _check_danger_planes(cfg)
     _check_init_key(cfg)
@@ -357,10 +354,10 @@ def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
 
 
 def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "") -> list[str]:
-    """The dotted keys where two configs differ, ignoring :data:`RESUME_MUTABLE` top-level keys."""
+    """The dotted keys where two configs differ, ignoring the :data:`RESUME_MUTABLE` keys."""
     out = []
     for key in sorted(set(saved) | set(current)):
-        if not prefix and key in RESUME_MUTABLE:
+        if prefix + key in RESUME_MUTABLE:
             continue
         a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
         if isinstance(a, Mapping) and isinstance(b, Mapping):

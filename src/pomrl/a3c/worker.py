@@ -109,9 +109,11 @@ def step_keys(
 
 def reuses_acting_graph(algo: Mapping[str, Any], is_demo: bool) -> bool:
     """Whether a worker's loss reuses its acting pass's trunk graph (``algo.reuse_acting_graph``): model-free
-    workers only; a demonstrator acts with the planner, so it has no acting trunk pass and its loss runs the
-    trunk as usual (the option is ignored there)."""
-    return bool(algo.get("reuse_acting_graph", False)) and not is_demo
+    workers of the plain loop only; a demonstrator acts with the planner, so it has no acting trunk pass, and
+    ``algo.collect=collector`` calls the policy outside the worker's window loop: their losses run the trunk as
+    usual (the option is ignored there)."""
+    on = bool(algo.get("reuse_acting_graph", False)) and algo.get("collect", "loop") == "loop"
+    return on and not is_demo
 
 
 def collect_window(
@@ -204,7 +206,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     losses = make_a3c_losses(model, algo, imitation_mask="planner_step" if danger else None)
     masked = bool(cfg["model"].get("masked_actions", False))
     safe = cfg["model"].get("action_filter", "none") == "safe"
-    reuse = reuses_acting_graph(algo, spec.is_demo)  # algo.reuse_acting_graph (needs algo.collect=loop)
+    reuse = reuses_acting_graph(algo, spec.is_demo)  # algo.reuse_acting_graph (model-free, algo.collect=loop)
     if spec.is_demo:
         behaviour = spec.demo_factory(cfg, int(seeds[2]), model)
     else:
@@ -222,8 +224,6 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
     leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
     use_collector = algo.get("collect", "loop") == "collector"
-    if reuse and use_collector:
-        raise ValueError("algo.reuse_acting_graph=true needs algo.collect=loop")
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
         batches = iter(collector)
