@@ -44,6 +44,8 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["eval_modes=[greedy,argmax]"], "eval_modes: unknown policy mode 'argmax'"),
         (["eval_modes=[]"], "eval_modes must be a non-empty list"),
         (["eval_modes=[sample,sample]"], "eval_modes must be a non-empty list of distinct"),
+        (["algo.reuse_acting_graph=yes"], "algo.reuse_acting_graph must be true | false, got 'yes'"),
+        (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
     ],
 )
 def test_bad_values_raise_one_line_value_errors(overrides, message):

@@ -257,19 +257,6 @@ def test_a3c_loss_refuses_a_hidden_of_another_shape():
         a3c_loss(make_a3c_losses(model), batch, is_demo=False, hidden=torch.zeros(3, 2, 128))
 
 
-@pytest.mark.parametrize(
-    "overrides, message",
-    [
-        (["algo.reuse_acting_graph=yes"], "algo.reuse_acting_graph must be true | false, got 'yes'"),
-        (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
-    ],
-)
-def test_bad_values_raise_one_line_value_errors(overrides, message):
-    with pytest.raises(ValueError, match=message) as e:
-        validate_train_config(compose_cfg(*overrides))
-    assert "\n" not in str(e.value)
-
-
 def test_the_option_validates_and_a_run_saved_before_it_resumes():
     cfg = compose_cfg()
     assert cfg["algo"]["reuse_acting_graph"] is True  # the default (measured faster, docs/training.md)
