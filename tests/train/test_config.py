@@ -46,6 +46,8 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["eval_modes=[sample,sample]"], "eval_modes must be a non-empty list of distinct"),
         (["algo.reuse_acting_graph=yes"], "algo.reuse_acting_graph must be true | false, got 'yes'"),
         (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
+        (["algo.critic_warmup_frames=-1"], "algo.critic_warmup_frames must be >= 0, got -1"),
+        (["algo.critic_warmup_frames=0.5"], "algo.critic_warmup_frames must be an integer, got 0.5"),
     ],
 )
 def test_bad_values_raise_one_line_value_errors(overrides, message):

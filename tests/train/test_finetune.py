@@ -222,6 +222,33 @@ def test_a_short_finetuning_run_starts_from_the_student_and_writes_its_records(t
     assert (tmp_path / "eval.json").is_file()
 
 
+def test_a_critic_warmup_run_keeps_the_students_policy_and_trains_its_value_head(tmp_path):
+    """algo.critic_warmup_frames longer than the run: the run's final weights hold the student's trunk and policy
+    head bit for bit, and a value head that learnt; a run saved before the key existed resumes with it at 0."""
+    from pomrl.a3c.config import config_differences, upgrade_saved_config
+    from pomrl.a3c.metrics import read_metrics
+    from pomrl.a3c.runner import run_training
+
+    cfg = compose_cfg(*TINY_FT, "total_frames=1000", "algo.critic_warmup_frames=100000")
+    validate_train_config(cfg)
+    res = run_training(cfg, tmp_path, stream=open(os.devnull, "w"))
+    assert res.status == "finished", res.error
+    final = load_checkpoint(tmp_path / "final.pt")["model"]
+    saved = load_checkpoint(STUDENT, kinds=("model",))["model"]
+    value_keys = [k for k in final if k.startswith("module.2.")]  # ActorValueOperator: (trunk, policy, value)
+    assert len(value_keys) == 2
+    for k, v in saved.items():
+        if k in value_keys:
+            assert (final[k] - v).abs().max() > 0, k
+        else:
+            torch.testing.assert_close(final[k], v, rtol=0, atol=0)
+    m = read_metrics(tmp_path / "metrics.csv")
+    assert np.isfinite(m["loss/critic"]).any() and np.isfinite(m["loss/explained_variance"]).any()
+    old = {**cfg, "algo": {k: v for k, v in cfg["algo"].items() if k != "critic_warmup_frames"}}
+    assert upgrade_saved_config(old)["algo"]["critic_warmup_frames"] == 0
+    assert config_differences(upgrade_saved_config(old), compose_cfg(*TINY_FT, "total_frames=1000")) == []
+
+
 @pytest.mark.slow
 def test_the_finetune_command_line_writes_init_into_config_yaml(tmp_path):
     run = tmp_path / "run"

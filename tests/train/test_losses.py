@@ -221,6 +221,32 @@ def test_demo_update_adds_imitation_and_flag_drops_a3c_terms():
     assert lg["imitation"] < logs["imitation"] * 0.5
 
 
+@pytest.mark.parametrize("is_demo", [False, True])
+def test_critic_only_update_trains_the_value_head_alone_with_the_full_losss_critic_gradient(is_demo):
+    """``critic_only`` (algo.critic_warmup_frames): the loss is the critic term, the value head gets the same
+    gradient as from the full loss (the policy terms never reach it), the trunk and policy head get none."""
+    torch.manual_seed(0)
+    model = make_actor_critic({"compute_dtype": "float32"})
+    batch = random_window()
+    losses = make_a3c_losses(model, {"a3c_loss_on_demo": False} if is_demo else None)
+    value_params = set(map(id, model.get_value_head().parameters()))
+    model.zero_grad(set_to_none=True)
+    full, full_logs = a3c_loss(make_a3c_losses(model), batch, is_demo=False)
+    full.backward()
+    full_grads = {id(p): p.grad.clone() for p in model.parameters()}
+    model.zero_grad(set_to_none=True)
+    loss, logs = a3c_loss(losses, batch, is_demo=is_demo, critic_only=True)
+    assert loss.item() == pytest.approx(logs["critic"]) == pytest.approx(full_logs["critic"])
+    assert "imitation" not in logs and logs["objective"] == pytest.approx(full_logs["objective"])
+    loss.backward()
+    for p in model.parameters():
+        if id(p) in value_params:
+            torch.testing.assert_close(p.grad, full_grads[id(p)])
+        else:
+            assert p.grad is None
+    assert len(value_params) == 2  # the value head's weight and bias
+
+
 def test_bfloat16_trunk_is_close_to_float32_and_keeps_float32_outputs():
     torch.manual_seed(0)
     f32 = make_actor_critic({"compute_dtype": "float32"})

@@ -203,6 +203,7 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
         raise ValueError("algo.rollout is now algo.collect (loop | collector)")
     if algo.get("collect") not in COLLECT_MODES:
         raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
+    _int(algo, "critic_warmup_frames", 0, "algo.")
     reuse = algo.get("reuse_acting_graph", False)
     if not isinstance(reuse, bool):
         raise ValueError(f"algo.reuse_acting_graph must be true | false, got {reuse!r}")
@@ -370,7 +371,7 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], pre
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
     added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
-    0 before training read danger planes; ``algo.reuse_acting_graph: false``), so a run saved before a rename or
+    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``), so a run saved before a rename or
     an addition resumes."""
     saved = dict(saved)
     saved.setdefault("init", None)
@@ -385,7 +386,9 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
         algo["collect"] = algo.pop("rollout")
         saved["algo"] = algo
     if isinstance(algo, Mapping) and "reuse_acting_graph" not in algo:
-        saved["algo"] = {**algo, "reuse_acting_graph": False}
+        saved["algo"] = algo = {**algo, "reuse_acting_graph": False}
+    if isinstance(algo, Mapping) and "critic_warmup_frames" not in algo:
+        saved["algo"] = {**algo, "critic_warmup_frames": 0}
     return saved
 
 

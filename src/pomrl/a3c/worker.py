@@ -12,7 +12,9 @@ The worker function :func:`run_worker` is module-level so that ``spawn`` can pic
    the shared parameters' grads at the local grads; step the shared Adam; count frames and episodes; report to
    the parent, with the update's loss terms and its phase times (``collect_s``: weight copy, acting / search and
    env steps; ``loss_s``: loss forward, backward and clipping, replay sampling included; ``push_s``: waiting for
-   ``algo.lock_updates``, the gradient push and the shared Adam step; wall seconds); with
+   ``algo.lock_updates``, the gradient push and the shared Adam step; wall seconds); during the first
+   ``algo.critic_warmup_frames`` global frames the loss is the critic's alone and only the value head learns (a
+   fine-tuned student's untrained critic learns its values before the policy moves); with
    ``algo.reuse_acting_graph`` (model-free workers only, :func:`reuses_acting_graph`) the acting pass keeps the
    trunk's graph and the loss reads its ``hidden`` instead of running the trunk on the window again;
 3. stops when the parent raises the stop flag or the global frame budget is spent.
@@ -222,6 +224,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     replay = spec.demo_replay
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
+    warmup = int(algo.get("critic_warmup_frames", 0) or 0)  # only the value head learns for these global frames
     leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
     use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
@@ -249,8 +252,15 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                     replay.write(batch, losses.imitation.tensor_keys.mask)
                 replay_batch, replay_w = replay.minibatch(counters.frames.value)
             hidden = behaviour.take_hidden() if reuse else None  # the acting pass's trunk output, with its graph
+            warming = warmup > 0 and counters.frames.value < warmup
             loss, logs = a3c_loss(
-                losses, batch, is_demo=spec.is_demo, replay=replay_batch, replay_weight=replay_w, hidden=hidden
+                losses,
+                batch,
+                is_demo=spec.is_demo,
+                replay=None if warming else replay_batch,
+                replay_weight=replay_w,
+                hidden=hidden,
+                critic_only=warming,
             )
             if spec.is_demo and demo_share > 0:  # algo.demo_share: the paper's demonstrator share on few workers
                 logs["demo_weight"] = demo_share_weight(demo_share, counters.demo_fraction())

@@ -218,6 +218,7 @@ def a3c_loss(
     replay: TensorDictBase | None = None,
     replay_weight: float = 1.0,
     hidden: torch.Tensor | None = None,
+    critic_only: bool = False,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss of one update on a ``[B, T]`` window (time last) and its logged parts.
 
@@ -238,6 +239,10 @@ def a3c_loss(
     ``hidden`` (``algo.reuse_acting_graph``): the trunk's output on the window's observations ``[B, T, hidden]``,
     with its graph (the acting pass's, :meth:`pomrl.models.ActingPolicy.take_hidden`); the loss then reads it
     instead of running the trunk on the window (None: the loss runs the trunk).
+
+    ``critic_only`` (``algo.critic_warmup_frames``): the loss is the critic's term alone, on a detached ``hidden``,
+    so only the value head gets gradients (the trunk and the policy head get none and the policy is unchanged);
+    the imitation, replay and safety terms are left out. Logged: the same A3C figures (their values unchanged).
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
@@ -248,9 +253,11 @@ def a3c_loss(
             raise ValueError(f"hidden {list(hidden.shape)} does not fit the batch {list(batch.batch_size)}")
         batch = batch.copy()
         batch.set("hidden", hidden)
+    if critic_only:
+        batch.set("hidden", batch.get("hidden").detach())
     logs: dict[str, float] = {}
     total = torch.zeros(())
-    if not is_demo or losses.a3c_loss_on_demo:
+    if not is_demo or losses.a3c_loss_on_demo or critic_only:
         with torch.no_grad():
             values = losses.value_head(batch.select("hidden").copy()).get("state_value")
         targets = TensorDict(
@@ -272,6 +279,8 @@ def a3c_loss(
         zero = torch.zeros(())  # A2CLoss leaves out the entropy terms when entropy_coeff is 0
         bonus, entropy = out.get("loss_entropy", zero), out.get("entropy", zero)
         total = losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + bonus
+        if critic_only:
+            total = out["loss_critic"]
         logs.update(
             objective=out["loss_objective"].item(),
             critic=out["loss_critic"].item(),
@@ -281,6 +290,8 @@ def a3c_loss(
         ev = explained_variance(values, targets.get("value_target"))
         if ev == ev:  # not NaN: a window whose targets do not vary says nothing about the critic
             logs["explained_variance"] = ev
+    if critic_only:
+        return total, logs
     if is_demo:
         out = losses.imitation(batch)
         total = total + out["loss_imitation"]

@@ -25,6 +25,8 @@ filter_leak: 0.0          # 0 = off; else (with model.action_filter=safe) the sh
                           # filter is open at the end of its ramp: the policy then meets the cost of unsafe actions
 filter_leak_start: 0      # global frames before the filter starts to open
 filter_leak_frames: 0     # frames of the linear ramp from 0 to filter_leak (0 = a step at filter_leak_start)
+critic_warmup_frames: 0   # 0 = off (paper); else for this many global frames only the value head learns (critic loss
+                          # alone; the policy is unchanged): a fine-tuned student's untrained critic catches up first
 lr: 1.0e-4                # Adam learning rate; paper: 1e-4
 adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5
