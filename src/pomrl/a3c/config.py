@@ -371,8 +371,8 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], pre
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
     added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
-    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``), so a run saved before a rename or
-    an addition resumes."""
+    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``),
+    so a run saved before a rename or an addition resumes."""
     saved = dict(saved)
     saved.setdefault("init", None)
     env = saved.get("env")
