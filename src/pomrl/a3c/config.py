@@ -30,6 +30,8 @@ RESUME_MUTABLE = {
     "allow_oversubscribe",
     "algo.reuse_acting_graph",
 }
+#: algo keys added after runs were saved, at the values that meant what an older run did (upgrade_saved_config)
+ALGO_KEYS_ADDED = {"reuse_acting_graph": False, "critic_warmup_frames": 0}
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")
@@ -385,10 +387,8 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
         algo = dict(algo)
         algo["collect"] = algo.pop("rollout")
         saved["algo"] = algo
-    if isinstance(algo, Mapping) and "reuse_acting_graph" not in algo:
-        saved["algo"] = algo = {**algo, "reuse_acting_graph": False}
-    if isinstance(algo, Mapping) and "critic_warmup_frames" not in algo:
-        saved["algo"] = {**algo, "critic_warmup_frames": 0}
+    if isinstance(algo, Mapping) and any(key not in algo for key in ALGO_KEYS_ADDED):
+        saved["algo"] = {**ALGO_KEYS_ADDED, **algo}
     return saved
 
 

@@ -257,7 +257,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 losses,
                 batch,
                 is_demo=spec.is_demo,
-                replay=None if warming else replay_batch,
+                replay=replay_batch,
                 replay_weight=replay_w,
                 hidden=hidden,
                 critic_only=warming,

@@ -278,9 +278,11 @@ def a3c_loss(
         out = losses.a2c(batch)
         zero = torch.zeros(())  # A2CLoss leaves out the entropy terms when entropy_coeff is 0
         bonus, entropy = out.get("loss_entropy", zero), out.get("entropy", zero)
-        total = losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + bonus
-        if critic_only:
-            total = out["loss_critic"]
+        total = (
+            out["loss_critic"]
+            if critic_only
+            else losses.policy_coeff * out["loss_objective"] + out["loss_critic"] + bonus
+        )
         logs.update(
             objective=out["loss_objective"].item(),
             critic=out["loss_critic"].item(),
