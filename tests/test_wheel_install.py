@@ -142,8 +142,9 @@ def test_the_installed_package_runs_from_anywhere(venv):
     assert _last_line(p.stdout).startswith("simple-agent replay: "), p.stdout
 
     # the benchmarks (quick; the training figures are left out: the tiny run above covers training)
-    p = run("-m", "pomrl.bench", "--quick", "--only", "sim,agents,features,env,mcts")
+    p = run("-m", "pomrl.bench", "--quick", "--only", "sim,agents,features,env,mcts,net")
     assert "sim_step_ns" in p.stdout and "mcts_move_ms_75" in p.stdout, p.stdout
+    assert "train_frames_per_s_net_bound" in p.stdout, p.stdout
     row = next(line for line in p.stdout.splitlines() if line.startswith("simple_agent_act_us"))
     assert "Python " in row, row  # the reference figures ship with the package (pomrl/data/reference_speed.json)
 

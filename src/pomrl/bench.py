@@ -22,6 +22,7 @@ GROUPS = {
     "features": "pomrl.features.benchmark",
     "env": "pomrl.envs.benchmark",
     "mcts": "pomrl.mcts.benchmark",
+    "net": "pomrl.models.benchmark",
     "train": "pomrl.a3c.benchmark",
 }
 

@@ -11,6 +11,10 @@ Figures (one core, numba, depth 25, C = sqrt(2), paper tie mode):
   ``mcts_move_ms_75_learned`` (``opponent_model: learned``, the compiled network with random weights in the
   tree and the rollouts); ``safe_mask_us`` / ``is_danger_us``: microseconds per
   :func:`pomrl.agents.safe_random.safe_action_mask` / :func:`pomrl.mcts.danger.is_danger` call on the positions.
+- where a move's time goes: ``mcts_steps_per_move_75``, an estimate of the simulator steps one 75-rollout search
+  makes (75 x the mean length of a uniformly random playout of both players from the positions, to the end or
+  25 steps; the tree's first plies are not uniform, so it is an estimate), and ``mcts_ns_per_step_75``,
+  ``mcts_move_ms_75`` over it: next to ``sim_step_ns`` it says how much of the search is the simulator itself.
 
 The positions come from real games: UCT(75) against UCT(75) from freshly generated paper-mode boards, sampled
 at steps 10, 25 and 40 of each game (both players alive), one game after another until there are enough.
@@ -52,6 +56,22 @@ def midgame_states(n: int = 24, seed: int = 0) -> np.ndarray:
             if s[OFF_STEP] in _SAMPLE_STEPS and not is_done(s):
                 out.append(s.copy())
     return np.stack(out).astype(np.int16).reshape(n, STATE_SIZE)
+
+
+def random_playout_length(states: np.ndarray, playouts: int = 100, depth: int = 25, seed: int = 0) -> float:
+    """Mean steps of a uniformly random playout of both players from each of ``states`` (to the end of the
+    game or ``depth`` steps), over ``playouts`` playouts per position."""
+    rng = np.random.default_rng(seed)
+    steps = 0
+    for root in states:
+        for _ in range(playouts):
+            s = root.copy()
+            d = 0
+            while d < depth and not is_done(s):
+                step(s, int(rng.integers(6)), int(rng.integers(6)))
+                d += 1
+            steps += d
+    return steps / (len(states) * playouts)
 
 
 def _ms_per_move(states: np.ndarray, rollouts: int, repeats: int, budget=None, **options) -> float:
@@ -108,6 +128,7 @@ def run(quick: bool = False) -> dict:
     ms75 = _ms_per_move(states, 75, repeats)
     ms150 = _ms_per_move(states, 150, repeats)
     research = research_figures(states, repeats)
+    steps75 = 75 * random_playout_length(states, 20 if quick else 100)
     ms = {"unit": "ms", "target": None, "reference": "mcts_move_ms_75 (same positions, fixed budget, random opponent)"}
     us = {"unit": "us", "target": None, "reference": None}
     return {
@@ -128,6 +149,18 @@ def run(quick: bool = False) -> dict:
             "unit": "1/s",
             "target": None,
             "reference": "reference Python ~1.6K depth-25 rollouts/s; C++ ~420K",
+        },
+        "mcts_steps_per_move_75": {
+            "value": steps75,
+            "unit": "steps",
+            "target": None,
+            "reference": "estimate: 75 x mean random playout length (depth 25) from the positions",
+        },
+        "mcts_ns_per_step_75": {
+            "value": ms75 * 1e6 / steps75,
+            "unit": "ns",
+            "target": None,
+            "reference": "mcts_move_ms_75 / mcts_steps_per_move_75; compare sim_step_ns",
         },
         **{k: {"value": research[k], **ms} for k in research if k.startswith("mcts_move_ms_75_")},
         **{k: {"value": research[k], **us} for k in ("safe_mask_us", "is_danger_us")},
