@@ -11,10 +11,9 @@ Figures (one core, numba, depth 25, C = sqrt(2), paper tie mode):
   ``mcts_move_ms_75_learned`` (``opponent_model: learned``, the compiled network with random weights in the
   tree and the rollouts); ``safe_mask_us`` / ``is_danger_us``: microseconds per
   :func:`pomrl.agents.safe_random.safe_action_mask` / :func:`pomrl.mcts.danger.is_danger` call on the positions.
-- where a move's time goes: ``mcts_steps_per_move_75``, an estimate of the simulator steps one 75-rollout search
-  makes (75 x the mean length of a uniformly random playout of both players from the positions, to the end or
-  25 steps; the tree's first plies are not uniform, so it is an estimate), and ``mcts_ns_per_step_75``,
-  ``mcts_move_ms_75`` over it: next to ``sim_step_ns`` it says how much of the search is the simulator itself.
+- where a move's time goes: ``mcts_playouts_ms_75``, 75 uniformly random playouts of both players from each
+  position (state copy, then steps to the end of the game or 25 steps; compiled, the search's own primitives, no
+  tree) in ms per position, i.e. the search without its tree, and ``mcts_playout_steps``, their mean length.
 
 The positions come from real games: UCT(75) against UCT(75) from freshly generated paper-mode boards, sampled
 at steps 10, 25 and 40 of each game (both players alive), one game after another until there are enough.
@@ -25,13 +24,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numba import njit
 
 from ..agents.memory import MEMORY_SIZE
 from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import OFF_STEP, START_RANDOM_CORNERS, STATE_SIZE
-from ..sim.core import is_done, new_state, step
+from ..sim.core import copy_state, is_done, new_state, new_workspace, step, step_ws
 from ..sim.generate import reset
-from ..sim.rng import make_rng
+from ..sim.rng import make_rng, randint
 from .budget import AdaptiveBudget
 from .danger import is_danger_batch
 from .opponent_model import DEFAULT_HIDDEN, num_weights
@@ -58,20 +58,33 @@ def midgame_states(n: int = 24, seed: int = 0) -> np.ndarray:
     return np.stack(out).astype(np.int16).reshape(n, STATE_SIZE)
 
 
-def random_playout_length(states: np.ndarray, playouts: int = 100, depth: int = 25, seed: int = 0) -> float:
-    """Mean steps of a uniformly random playout of both players from each of ``states`` (to the end of the
-    game or ``depth`` steps), over ``playouts`` playouts per position."""
-    rng = np.random.default_rng(seed)
+@njit(cache=True)
+def _playouts(roots, n, depth, rng, st, ws):
+    """``n`` uniformly random playouts of both players from each root (copy, then step to the end of the game or
+    ``depth`` steps), with the search's own primitives; returns the steps made."""
     steps = 0
-    for root in states:
-        for _ in range(playouts):
-            s = root.copy()
+    for b in range(roots.shape[0]):
+        for _ in range(n):
+            copy_state(st, roots[b])
             d = 0
-            while d < depth and not is_done(s):
-                step(s, int(rng.integers(6)), int(rng.integers(6)))
+            while d < depth and not is_done(st):
+                step_ws(st, randint(rng, 6), randint(rng, 6), ws)
                 d += 1
             steps += d
-    return steps / (len(states) * playouts)
+    return steps
+
+
+def random_playouts(states: np.ndarray, playouts: int, repeats: int, depth: int = 25) -> tuple[float, float]:
+    """(ms for ``playouts`` uniformly random playouts from one of ``states``, averaged over the states, median of
+    ``repeats``; their mean length in steps)."""
+    st, ws, rng = new_state(), new_workspace(), make_rng(0)
+    _playouts(states[:1], 1, depth, rng, st, ws)  # compile
+    per_state, steps = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        steps = _playouts(states, playouts, depth, rng, st, ws)
+        per_state.append((time.perf_counter() - t0) / len(states) * 1e3)
+    return float(np.median(per_state)), steps / (len(states) * playouts)
 
 
 def _ms_per_move(states: np.ndarray, rollouts: int, repeats: int, budget=None, **options) -> float:
@@ -128,7 +141,7 @@ def run(quick: bool = False) -> dict:
     ms75 = _ms_per_move(states, 75, repeats)
     ms150 = _ms_per_move(states, 150, repeats)
     research = research_figures(states, repeats)
-    steps75 = 75 * random_playout_length(states, 20 if quick else 100)
+    playouts_ms, playout_len = random_playouts(states, 75, repeats)
     ms = {"unit": "ms", "target": None, "reference": "mcts_move_ms_75 (same positions, fixed budget, random opponent)"}
     us = {"unit": "us", "target": None, "reference": None}
     return {
@@ -150,17 +163,17 @@ def run(quick: bool = False) -> dict:
             "target": None,
             "reference": "reference Python ~1.6K depth-25 rollouts/s; C++ ~420K",
         },
-        "mcts_steps_per_move_75": {
-            "value": steps75,
+        "mcts_playouts_ms_75": {
+            "value": playouts_ms,
+            "unit": "ms",
+            "target": None,
+            "reference": "75 random playouts from each position, no tree (compare mcts_move_ms_75)",
+        },
+        "mcts_playout_steps": {
+            "value": playout_len,
             "unit": "steps",
             "target": None,
-            "reference": "estimate: 75 x mean random playout length (depth 25) from the positions",
-        },
-        "mcts_ns_per_step_75": {
-            "value": ms75 * 1e6 / steps75,
-            "unit": "ns",
-            "target": None,
-            "reference": "mcts_move_ms_75 / mcts_steps_per_move_75; compare sim_step_ns",
+            "reference": "their mean length (depth 25)",
         },
         **{k: {"value": research[k], **ms} for k in research if k.startswith("mcts_move_ms_75_")},
         **{k: {"value": research[k], **us} for k in ("safe_mask_us", "is_danger_us")},
