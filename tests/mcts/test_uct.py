@@ -344,23 +344,3 @@ def test_bad_input_is_a_value_error():
     assert is_done(over)
     with pytest.raises(ValueError, match="already over"):
         UCTSearch(75).search(over, 0)
-
-
-@pytest.mark.parametrize("model", ["random", "static"])
-def test_fixed_kind_entry_points_search_as_the_generic_kernel(model, monkeypatch):
-    """The entry points compiled for a fixed opponent model (``FIXED_KIND_SEARCHES``) give the generic
-    ``search_batch``'s results exactly: the same draws, the same visits, values and moves."""
-    from pomrl.mcts import uct
-
-    assert set(uct.SEARCH_BATCH_ARGS) >= {"roots", "out_values"} and "opp_kind" not in uct.SEARCH_BATCH_ARGS
-    kind = uct.OPPONENT_MODELS[model]
-    assert (kind, kind) in uct.FIXED_KIND_SEARCHES
-    states = np.stack([ESCAPE, TRAP, FLAMES, ESCAPE])
-    seats = [0, 0, 0, 1]
-    fixed = UCTSearch(40, seed=3, opponent=model).search(states, seats)
-    monkeypatch.setattr(uct, "FIXED_KIND_SEARCHES", {})  # every search through the generic kernel
-    generic = UCTSearch(40, seed=3, opponent=model).search(states, seats)
-    np.testing.assert_array_equal(fixed.action, generic.action)
-    np.testing.assert_array_equal(fixed.visits, generic.visits)
-    np.testing.assert_array_equal(fixed.values, generic.values)
-    assert fixed.visits.sum(axis=1).tolist() == [40] * 4

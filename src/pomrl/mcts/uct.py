@@ -52,7 +52,6 @@ weights the search reads).
 
 from __future__ import annotations
 
-import inspect
 import math
 from typing import NamedTuple
 
@@ -60,7 +59,7 @@ import numpy as np
 from numba import njit
 
 from ..agents.memory import MEM_PERSISTENT, MEMORY_SIZE
-from ..agents.policy import OPPONENTS, RANDOM, STATIC
+from ..agents.policy import OPPONENTS, RANDOM
 from ..agents.policy import act as agent_act
 from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
@@ -357,8 +356,6 @@ def _count(allowed):
 
 @njit(cache=True, nogil=True)  # nogil: searchers of their own in threads run in parallel (pomrl.distill)
 def search_batch(
-    opp_kind,
-    roll_kind,
     roots,
     seats,
     budgets,
@@ -373,6 +370,8 @@ def search_batch(
     visits,
     value_sum,
     path,
+    opp_kind,
+    roll_kind,
     opp_mem,
     opp_net,
     opp_idx,
@@ -453,28 +452,6 @@ def search_batch(
         out_actions[b] = _root_stats(
             children=ch, visits=vis, value_sum=vs, out_visits=out_visits[b], out_values=out_values[b]
         )
-
-
-@njit(cache=True, nogil=True)
-def _search_batch_random(args):
-    """:func:`search_batch` with the random opponent model in the tree and the rollouts (the paper's) as
-    compile-time constants; ``args``: its other arguments, in order."""
-    search_batch(RANDOM, RANDOM, *args)
-
-
-@njit(cache=True, nogil=True)
-def _search_batch_static(args):
-    """:func:`search_batch` with the static opponent model in the tree and the rollouts as compile-time
-    constants; ``args``: its other arguments, in order."""
-    search_batch(STATIC, STATIC, *args)
-
-
-#: (tree kind, rollout kind) -> the entry point compiled for it. Passed as constants, the kinds reach the search
-#: as literals, so numba prunes the opponent model's branches that the pair never takes; with the kinds as
-#: runtime integers the paper's search ran ~1.8x slower (docs/benchmarks.md). Same draws, same results.
-FIXED_KIND_SEARCHES = {(RANDOM, RANDOM): _search_batch_random, (STATIC, STATIC): _search_batch_static}
-#: :func:`search_batch`'s arguments after the two kinds, in order (what the entry points above take as a tuple)
-SEARCH_BATCH_ARGS = tuple(inspect.signature(search_batch.py_func).parameters)[2:]
 
 
 @njit(cache=True)
@@ -772,7 +749,7 @@ class UCTSearch:
         elif rngs.dtype != np.uint64 or rngs.shape != (batch, 1):
             raise ValueError(f"rngs: expected uint64 [{batch}, 1], got {rngs.dtype} {list(rngs.shape)}")
         if self.rollout_policy is None:
-            args = dict(
+            search_batch(
                 roots=states,
                 seats=seats,
                 budgets=ws.budgets,
@@ -787,6 +764,8 @@ class UCTSearch:
                 visits=ws.visits,
                 value_sum=ws.value_sum,
                 path=ws.path,
+                opp_kind=self.opponent_kind,
+                roll_kind=self.rollout_opponent_kind,
                 opp_mem=ws.opp_mem,
                 opp_net=self.opponent_weights,
                 opp_idx=ws.opp_idx,
@@ -796,12 +775,6 @@ class UCTSearch:
                 out_visits=visits,
                 out_values=values,
             )
-            kinds = (self.opponent_kind, self.rollout_opponent_kind)
-            fixed = FIXED_KIND_SEARCHES.get(kinds)
-            if fixed is not None:
-                fixed(tuple(args[name] for name in SEARCH_BATCH_ARGS))
-            else:
-                search_batch(opp_kind=kinds[0], roll_kind=kinds[1], **args)
         else:
             self._search_biased(states, seats, ws, rngs, actions, visits, values)
         return SearchOutput(action=actions, visits=visits, values=values)
