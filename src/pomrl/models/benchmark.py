@@ -6,14 +6,16 @@ network and, in its window's update, one backward (the loss reuses the acting pa
 whatever the env, the loss arithmetic and the optimiser cost (one thread, float32, the default shape of
 ``env.num_envs`` 32 games x ``algo.t_max`` 10 steps):
 
-- ``net_train_mflop_per_frame``: floating-point operations of the network per learner frame (acting forward +
-  backward of the window), counted by ``torch.utils.flop_counter.FlopCounterMode`` on the real modules.
-- ``net_train_us_per_frame``: measured time of that work per frame: 10 trunk + head forwards of 32 games with
-  their graphs kept, one A3C-shaped loss on the 320 frames, one backward (median of repeats).
-- ``net_act_us_per_frame``: one acting forward without a graph (a demonstrator-free evaluation pass) per frame.
+- ``net_train_mflop_per_frame``: the network's matmul and convolution FLOPs per learner frame (acting forward +
+  backward of the window), counted by ``torch.utils.flop_counter.FlopCounterMode`` on the real modules (the
+  elementwise ops, the softmax and autograd's bookkeeping are not counted).
+- ``net_train_us_per_frame``: measured time of that work per frame: 10 trunk forwards of 32 games with their
+  graphs kept, both heads once on the stacked ``[32, 10, hidden]``, an A3C-shaped loss on the 320 frames, one
+  backward (median of repeats).
+- ``net_act_us_per_frame``: one trunk forward without a graph per frame (the heads are not timed).
 - ``net_train_gflops``: the first over the second, what the network work achieves.
 - ``cpu_matmul_gflops``: a 1024 x 1024 float32 matmul on one thread, this CPU's attainable peak for dense math.
-- ``train_frames_per_s_net_bound``: ``2 / net_train_us_per_frame``, the frames/s of 2 workers if the network
+- ``train_frames_per_s_net_bound``: ``2e6 / net_train_us_per_frame``, the frames/s of 2 workers if the network
   were their only cost; ``train_frames_per_s_peak_bound``: the same if the network ran at the matmul peak.
 """
 
@@ -39,6 +41,7 @@ def make_window_step(cfg=None, games: int = GAMES, t_max: int = T_MAX, seed: int
     docstring) on random observations ``obs [t_max, games, planes, 8, 8]`` and returns its loss; ``frames`` =
     ``games * t_max``."""
     torch.manual_seed(seed)
+    cfg = {"compute_dtype": "float32", **(cfg or {})}  # float32 everywhere, as the figures say
     model = make_actor_critic(cfg)
     trunk = model.module[0].module
     policy = model.get_policy_head().module[0].module
