@@ -24,14 +24,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 
 from ..agents.memory import MEMORY_SIZE
 from ..agents.safe_random import safe_action_mask_batch
+from ..sim.benchmark import random_rollouts
 from ..sim.constants import OFF_STEP, START_RANDOM_CORNERS, STATE_SIZE
-from ..sim.core import copy_state, is_done, new_state, new_workspace, step, step_ws
+from ..sim.core import is_done, new_state, new_workspace, step
 from ..sim.generate import reset
-from ..sim.rng import make_rng, randint
+from ..sim.rng import make_rng
 from .budget import AdaptiveBudget
 from .danger import is_danger_batch
 from .opponent_model import DEFAULT_HIDDEN, num_weights
@@ -58,33 +58,18 @@ def midgame_states(n: int = 24, seed: int = 0) -> np.ndarray:
     return np.stack(out).astype(np.int16).reshape(n, STATE_SIZE)
 
 
-@njit(cache=True)
-def _playouts(roots, n, depth, rng, st, ws):
-    """``n`` uniformly random playouts of both players from each root (copy, then step to the end of the game or
-    ``depth`` steps), with the search's own primitives; returns the steps made."""
-    steps = 0
-    for b in range(roots.shape[0]):
-        for _ in range(n):
-            copy_state(st, roots[b])
-            d = 0
-            while d < depth and not is_done(st):
-                step_ws(st, randint(rng, 6), randint(rng, 6), ws)
-                d += 1
-            steps += d
-    return steps
-
-
 def random_playouts(states: np.ndarray, playouts: int, repeats: int, depth: int = 25) -> tuple[float, float]:
     """(ms for ``playouts`` uniformly random playouts from one of ``states``, averaged over the states, median of
     ``repeats``; their mean length in steps)."""
     st, ws, rng = new_state(), new_workspace(), make_rng(0)
-    _playouts(states[:1], 1, depth, rng, st, ws)  # compile
+    n = playouts * len(states)  # the same count from every state: the roots are taken in turn
+    random_rollouts(states[:1], 1, depth, rng, ws, st)  # compile
     per_state, steps = [], 0
     for _ in range(repeats):
         t0 = time.perf_counter()
-        steps = _playouts(states, playouts, depth, rng, st, ws)
+        steps = random_rollouts(states, n, depth, rng, ws, st)
         per_state.append((time.perf_counter() - t0) / len(states) * 1e3)
-    return float(np.median(per_state)), steps / (len(states) * playouts)
+    return float(np.median(per_state)), steps / n
 
 
 def _ms_per_move(states: np.ndarray, rollouts: int, repeats: int, budget=None, **options) -> float:

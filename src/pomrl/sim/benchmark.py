@@ -74,7 +74,9 @@ def _mid_game_states(bank, rng, ws, out):
 
 
 @njit(cache=True)
-def _rollouts(roots, n, depth, rng, ws, s):
+def random_rollouts(roots, n, depth, rng, ws, s):
+    """``n`` uniformly random playouts of both players, from ``roots`` in turn (copy into ``s``, then step to the
+    end of the game or ``depth`` steps); returns the steps made."""
     total = 0
     for j in range(n):
         copy_state(s, roots[j % roots.shape[0]])
@@ -117,7 +119,7 @@ def run(quick: bool = False) -> dict[str, dict]:
     _resets(2, rng, s)
     roots = np.zeros((512, STATE_SIZE), dtype=np.int16)
     _mid_game_states(bank, rng, ws, roots)
-    _rollouts(roots, 10, 25, rng, ws, s)
+    random_rollouts(roots, 10, 25, rng, ws, s)
 
     resets = _play_from_bank(bank, n_steps, make_rng(3), ws, s)
     n_copy = 2_000_000 if not quick else 200_000
@@ -127,8 +129,8 @@ def run(quick: bool = False) -> dict[str, dict]:
     n_reset = 20_000 if not quick else 2_000
     reset_us = _median_time(lambda: _resets(n_reset, rng, s), repeats) / n_reset * 1e6
     n_roll = 200_000 if not quick else 20_000
-    t_roll = _median_time(lambda: _rollouts(roots, n_roll, 25, rng, ws, s), repeats)
-    mean_len = _rollouts(roots, n_roll, 25, make_rng(4), ws, s) / n_roll
+    t_roll = _median_time(lambda: random_rollouts(roots, n_roll, 25, rng, ws, s), repeats)
+    mean_len = random_rollouts(roots, n_roll, 25, make_rng(4), ws, s) / n_roll
     ref = "ref Python ~41,000 ns; C++ ~150 ns"
     return {
         "sim_step_ns": {"value": step_ns, "unit": "ns", "target": "<= 150", "reference": ref},
