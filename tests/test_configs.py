@@ -32,7 +32,7 @@ def test_experiment_presets_compose_with_every_cell(exp):
         assert v in VARIANTS
         c = _compose([f"+experiment={exp}", f"variant={v}", "seed=2"])
         assert c.seed == 2 and c.time_limit_s > 0 and c.k <= c.workers
-        assert c.opp.name == {"fig3a": "static"}.get(exp, "simple")
+        assert c.opp.name == {"fig3a": "static", "options": "static"}.get(exp, "simple")
         assert c.algo.name == ("a3c" if v == "a3c" else "pi_a3c")  # the families' A3C is pi_a3c with k = 0
         assert (c.k == 0) == (v == "a3c" or (v.endswith("_a3c") and "_pi_" not in v))
 
@@ -96,3 +96,37 @@ def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():
     c = _compose(["variant=fast_static", "opp=simple", "k=3"])
     assert c.opp.name == "simple" and c.k == 3 and c.workers == 4
     assert _compose(["variant=fast_simple"]).opp.name == "simple"
+
+
+OPTION_VARIANTS = {  # issue 12's options on PI-A3C: each differs from fast_pi_r75 only in its own keys
+    "fast_pi_visits": {"algo.imitation_target": "visits"},  # at the default temperature 1: the raw visits
+    "fast_pi_values": {"algo.imitation_target": "values", "algo.imitation_temperature": 0.1},
+    "fast_pi_danger": {"demo.trigger": "danger"},
+    "fast_pi_adaptive": {"demo.budget": "adaptive"},
+    "fast_pi_replay": {"algo.demo_replay": 20000},
+    "fast_pi_learned_opp": {"demo.opponent_model": "learned"},
+}
+
+
+def _flat(node, prefix=""):
+    if not isinstance(node, dict):
+        return {prefix[:-1]: node}
+    out = {}
+    for key, value in node.items():
+        out.update(_flat(value, f"{prefix}{key}."))
+    return out
+
+
+@pytest.mark.parametrize("variant", sorted(OPTION_VARIANTS))
+def test_option_variants_differ_from_pi_a3c_only_in_their_option(variant):
+    from omegaconf import OmegaConf
+
+    def flat(v):
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            cfg = compose("config", overrides=[f"variant={v}", "opp=simple"])  # without Hydra's own node
+        return _flat(OmegaConf.to_container(cfg, resolve=True))
+
+    base, option = flat("fast_pi_r75"), flat(variant)
+    diffs = {k: option.get(k) for k in set(base) | set(option) if base.get(k) != option.get(k)}
+    assert diffs == OPTION_VARIANTS[variant]
+    assert variant in _compose(["+experiment=options"]).hydra.sweeper.params.variant.split(",")
