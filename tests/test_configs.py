@@ -108,25 +108,18 @@ OPTION_VARIANTS = {  # issue 12's options on PI-A3C: each differs from fast_pi_r
 }
 
 
-def _flat(node, prefix=""):
-    if not isinstance(node, dict):
-        return {prefix[:-1]: node}
-    out = {}
-    for key, value in node.items():
-        out.update(_flat(value, f"{prefix}{key}."))
-    return out
-
-
 @pytest.mark.parametrize("variant", sorted(OPTION_VARIANTS))
 def test_option_variants_differ_from_pi_a3c_only_in_their_option(variant):
     from omegaconf import OmegaConf
 
-    def flat(v):
+    from pomrl.a3c.config import config_differences
+
+    def resolved(v):
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
             cfg = compose("config", overrides=[f"variant={v}", "opp=simple"])  # without Hydra's own node
-        return _flat(OmegaConf.to_container(cfg, resolve=True))
+        return OmegaConf.to_container(cfg, resolve=True)
 
-    base, option = flat("fast_pi_r75"), flat(variant)
-    diffs = {k: option.get(k) for k in set(base) | set(option) if base.get(k) != option.get(k)}
-    assert diffs == OPTION_VARIANTS[variant]
+    base, option = resolved("fast_pi_r75"), resolved(variant)
+    keys = config_differences(base, option, ignore=frozenset())  # every key, budgets and reporting included
+    assert {k: OmegaConf.select(OmegaConf.create(option), k) for k in keys} == OPTION_VARIANTS[variant]
     assert variant in _compose(["+experiment=options"]).hydra.sweeper.params.variant.split(",")

@@ -356,15 +356,18 @@ def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
         )
 
 
-def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "") -> list[str]:
-    """The dotted keys where two configs differ, ignoring the :data:`RESUME_MUTABLE` keys."""
+def config_differences(
+    saved: Mapping[str, Any], current: Mapping[str, Any], prefix: str = "", ignore=RESUME_MUTABLE
+) -> list[str]:
+    """The dotted keys where two configs differ, ignoring the ``ignore`` keys (the :data:`RESUME_MUTABLE` ones
+    unless told otherwise)."""
     out = []
     for key in sorted(set(saved) | set(current)):
-        if prefix + key in RESUME_MUTABLE:
+        if prefix + key in ignore:
             continue
         a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
         if isinstance(a, Mapping) and isinstance(b, Mapping):
-            out += config_differences(a, b, f"{prefix}{key}.")
+            out += config_differences(a, b, f"{prefix}{key}.", ignore)
         elif a != b:
             out.append(f"{prefix}{key}")
     return out
