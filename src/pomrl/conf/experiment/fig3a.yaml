@@ -4,20 +4,13 @@
 # one family: make sweep EXP=fig3a ARGS="variant=fast_a3c,fast_pi_r75,fast_pi_r150"
 # make sweep EXP=fig3a        (on a cluster: make sweep EXP=fig3a ARGS="hydra/launcher=slurm time_limit_s=43200")
 defaults:
+  - /sweep_layout       # pomrl/conf/sweep_layout.yaml: multirun/<exp_name>/<time>/cell=<variant>/seed=<seed>
   - override /opp: static
 exp_name: fig3a              # the sweep directory is multirun/fig3a/<time>
 time_limit_s: 1200            # wall time per run, seconds (the paper compares methods at equal wall time)
 total_frames: 0           # no frame limit
 progress: false           # status lines instead of a bar (sweep logs)
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: multirun/${exp_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: cell=${hydra.job.override_dirname}/seed=${seed}   # one folder per cell, then per seed
-  job:
-    config:
-      override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: paper_a3c,paper_pi_a3c_r75,paper_pi_a3c_r150,fast_a3c,fast_pi_r75,fast_pi_r150

@@ -3,6 +3,7 @@
 # (8 workers x 4 games each). Budget: 20 minutes per run; make sweep EXP=fig3c ARGS="seed=0" for one seed
 # make sweep EXP=fig3c        (on a cluster: make sweep EXP=fig3c ARGS="hydra/launcher=slurm time_limit_s=43200")
 defaults:
+  - /sweep_layout       # pomrl/conf/sweep_layout.yaml: multirun/<exp_name>/<time>/cell=<variant>/seed=<seed>
   - override /opp: simple
 exp_name: fig3c              # the sweep directory is multirun/fig3c/<time>
 time_limit_s: 1200            # wall time per run, seconds (the paper compares methods at equal wall time)
@@ -12,14 +13,6 @@ workers: 8                # k = 6 needs more workers than demonstrators (paper: 
 env:
   num_envs: 4             # games per worker (8 workers x 4 games)
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: multirun/${exp_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: cell=${hydra.job.override_dirname}/seed=${seed}   # one folder per cell, then per seed
-  job:
-    config:
-      override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: fast_pi_r150,fast_pi_k3,fast_pi_k6

@@ -3,20 +3,13 @@
 # Budget: 20 minutes per run; make sweep EXP=fig4 ARGS="seed=0" for one seed
 # make sweep EXP=fig4        (on a cluster: make sweep EXP=fig4 ARGS="hydra/launcher=slurm time_limit_s=43200")
 defaults:
+  - /sweep_layout       # pomrl/conf/sweep_layout.yaml: multirun/<exp_name>/<time>/cell=<variant>/seed=<seed>
   - override /opp: simple
 exp_name: fig4              # the sweep directory is multirun/fig4/<time>
 time_limit_s: 1200            # wall time per run, seconds (the paper compares methods at equal wall time)
 total_frames: 0           # no frame limit
 progress: false           # status lines instead of a bar (sweep logs)
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: multirun/${exp_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: cell=${hydra.job.override_dirname}/seed=${seed}   # one folder per cell, then per seed
-  job:
-    config:
-      override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: fast_pi_r75,fast_pi_nn

@@ -5,20 +5,13 @@
 # make sweep EXP=options                     vs SimpleAgent: make sweep EXP=options ARGS="opp=simple"
 # one option only:                           make sweep EXP=options ARGS="variant=fast_pi_r75,fast_pi_values"
 defaults:
+  - /sweep_layout       # pomrl/conf/sweep_layout.yaml: multirun/<exp_name>/<time>/cell=<variant>/seed=<seed>
   - override /opp: static
 exp_name: options            # the sweep directory is multirun/options/<time>
 time_limit_s: 600             # wall time per run, seconds (every option is compared at equal wall time)
 total_frames: 0           # no frame limit
 progress: false           # status lines instead of a bar (sweep logs)
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: multirun/${exp_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: cell=${hydra.job.override_dirname}/seed=${seed}   # one folder per cell, then per seed
-  job:
-    config:
-      override_dirname:
-        exclude_keys: [seed, experiment, exp_name, time_limit_s, total_frames, workers, resume, hydra/launcher]
   sweeper:
     params:
       variant: fast_a3c,fast_pi_r75,fast_pi_visits,fast_pi_values,fast_pi_danger,fast_pi_adaptive,fast_pi_replay,fast_pi_learned_opp
