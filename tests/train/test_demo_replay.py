@@ -202,6 +202,35 @@ def test_model_free_update_adds_the_replay_term_only_with_a_filled_buffer():
     assert {k: v for k, v in logs.items() if not k.startswith("replay")} == pytest.approx(base_logs)
 
 
+def test_replay_under_the_safe_filter_keeps_the_safe_mask_and_scores_the_filtered_policy():
+    """model.action_filter=safe: the filtered policy's distribution reads safe_mask, so the buffer keeps the mask
+    each pair was decided under, and the replay term is the cross-entropy of the masked policy."""
+    torch.manual_seed(0)
+    cfg = compose_cfg("algo.demo_replay=10", "model.action_filter=safe")
+    model = make_actor_critic(cfg["model"])
+    losses = make_a3c_losses(model, cfg["algo"])
+    replay = make_demo_replay(cfg)
+    assert replay.keys == ["expert_action", "safe_mask"]
+    pairs = rows(6)
+    safe = torch.zeros(6, 6, dtype=torch.bool)
+    safe[:, 0] = True  # Stop is always safe here; the planner's own action too (it acts inside the filter)
+    safe[torch.arange(6), pairs["expert_action"]] = True
+    pairs["safe_mask"] = safe
+    replay.write(pairs)
+    assert torch.equal(replay.buffer.storage[: len(replay)]["safe_mask"], safe)
+    mb, w = replay.minibatch(0)
+    window = model_free_window()
+    window["safe_mask"] = torch.ones(*window.batch_size, 6, dtype=torch.bool)
+    base, _ = a3c_loss(losses, window, is_demo=False)
+    total, logs = a3c_loss(losses, window, is_demo=False, replay=mb, replay_weight=w)
+    with torch.no_grad():
+        logits = model.get_policy_operator()(mb.copy())["logits"]
+    logp = torch.log_softmax(logits.masked_fill(~mb["safe_mask"], float("-inf")), -1)
+    ce = -logp.gather(-1, mb["expert_action"][:, None]).mean()
+    assert math.isfinite(ce.item()) and logs["replay_loss"] == pytest.approx(ce.item(), rel=1e-5)
+    assert total.item() == pytest.approx(base.item() + ce.item(), rel=1e-5)
+
+
 def test_replay_weight_anneals_linearly_on_global_frames():
     assert [replay_weight(2.0, 0, f) for f in (0, 10**9)] == [2.0, 2.0]
     assert [replay_weight(2.0, 1000, f) for f in (0, 250, 500, 1000, 5000)] == [2.0, 1.5, 1.0, 0.0, 0.0]

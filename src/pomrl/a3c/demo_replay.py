@@ -4,7 +4,7 @@ direction).
 
 The parent builds one :class:`DemoReplay` before the workers start (:func:`make_demo_replay`) and hands it to
 every worker. A demonstrator worker writes each window's (observation, planner action[, root visits, root
-values][, action mask]) pairs (:meth:`DemoReplay.write`; with a per-step ``planner_step`` mask in the window
+values][, action mask][, safe mask]) pairs (:meth:`DemoReplay.write`; with a per-step ``planner_step`` mask in the window
 only the steps the planner decided); every worker, model-free or demonstrator, then adds
 ``w * L_PI(replay minibatch)`` to its loss, with the minibatch of ``demo_replay_batch`` pairs drawn uniformly
 (with replacement) from the filled part of the buffer and ``w`` = ``demo_replay_coeff``, decayed linearly to 0
@@ -22,8 +22,9 @@ Observations are packed exactly (``tests/train/test_demo_replay.py`` checks the 
 value over the whole board (time k/800, ammo and blast k/10, kick 0/1, empty slots 0), stored as one ``int16``
 code each. Decoding divides the code by the plane's scale in float64 and rounds to float32, which is exactly what
 the featurizer computes (``min(x, cap) / scale`` in float64, stored as float32). 28x8x8 float32 planes take
-7,168 bytes; an entry takes 960 + 26 (planes) + 8 (action) bytes, + 6 with ``model.masked_actions``, + 48 with a
-soft imitation target (visits and values) = 994 to 1,048 bytes. The danger planes of a ``model.danger_planes``
+7,168 bytes; an entry takes 960 + 26 (planes) + 8 (action) bytes, + 6 with ``model.masked_actions``, + 6 with
+``model.action_filter: safe`` (the safe mask the demonstrator acted under, which the filtered policy's
+distribution needs), + 48 with a soft imitation target (visits and values) = 994 to 1,054 bytes. The danger planes of a ``model.danger_planes``
 network (:mod:`pomrl.features.danger`, after the 28) are 0 / 1 per cell: one ``uint8`` per cell and plane, 64 bytes
 per plane. A write whose observations do not pack exactly (a change to the features) raises a ValueError naming
 the plane.
@@ -145,7 +146,8 @@ class DemoReplay:
 
     Args: ``size`` (entries), ``batch_size`` (pairs per replay minibatch), ``coeff`` and ``anneal_frames`` (the
     weight schedule, :func:`replay_weight`), ``soft`` (also keep ``mcts_visits`` / ``mcts_values``, for a soft
-    imitation target), ``masked`` (also keep ``action_mask``, for a masked policy), ``danger_planes`` (the
+    imitation target), ``masked`` (also keep ``action_mask``, for a masked policy), ``safe`` (also keep
+    ``safe_mask``, for a policy with ``model.action_filter: safe``), ``danger_planes`` (the
     observations carry that many danger planes after the 28, for a ``model.danger_planes`` network).
     """
 
@@ -158,6 +160,7 @@ class DemoReplay:
         anneal_frames: int = 0,
         soft: bool = False,
         masked: bool = False,
+        safe: bool = False,
         danger_planes: int = 0,
     ) -> None:
         from torchrl.data import TensorDictReplayBuffer, TensorStorage
@@ -177,6 +180,8 @@ class DemoReplay:
             fields["danger"] = torch.zeros(size, self.danger_planes, N, N, dtype=torch.uint8)
         if masked:
             fields["action_mask"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.bool)
+        if safe:
+            fields["safe_mask"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.bool)
         if soft:
             fields["mcts_visits"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.float32)
             fields["mcts_values"] = torch.zeros(size, NUM_ACTIONS, dtype=torch.float32)
@@ -262,5 +267,6 @@ def make_demo_replay(cfg: Mapping[str, Any]) -> DemoReplay | None:
         anneal_frames=opts["demo_replay_anneal_frames"],
         soft=algo.get("imitation_target", "action") != "action",
         masked=bool(cfg["model"].get("masked_actions", False)),
+        safe=model_options(cfg["model"])["action_filter"] == "safe",
         danger_planes=model_options(cfg["model"])["danger_planes"],
     )
