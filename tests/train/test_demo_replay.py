@@ -260,7 +260,13 @@ def test_bad_replay_values_raise_one_line(overrides, message):
 @pytest.mark.slow
 def test_tiny_run_with_demo_replay_finishes_and_resumes(tmp_path):
     run = tmp_path / "run"
-    args = [*TINY, "algo.demo_replay=300", "algo.demo_replay_batch=16", "algo.imitation_target=visits"]
+    args = [
+        *TINY,
+        "algo.demo_replay=300",
+        "algo.demo_replay_batch=16",
+        "algo.imitation_target=visits",
+        "model.action_filter=safe",
+    ]  # the recipe's filter: the replayed pairs carry their safe mask
     p = train_cli([*args, "total_frames=1200", f"hydra.run.dir={run}"], tmp_path, timeout=300)
     assert p.returncode == 0, p.stderr
     m = read_metrics(run / "metrics.csv")

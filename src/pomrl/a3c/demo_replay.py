@@ -2,32 +2,32 @@
 by every worker process, replayed as an extra imitation term (DQfD; the paper's "demonstrator replay buffer"
 direction).
 
-The parent builds one :class:`DemoReplay` before the workers start (:func:`make_demo_replay`) and hands it to
-every worker. A demonstrator worker writes each window's (observation, planner action[, root visits, root
-values][, action mask][, safe mask]) pairs (:meth:`DemoReplay.write`; with a per-step ``planner_step`` mask in the window
-only the steps the planner decided); every worker, model-free or demonstrator, then adds
-``w * L_PI(replay minibatch)`` to its loss, with the minibatch of ``demo_replay_batch`` pairs drawn uniformly
-(with replacement) from the filled part of the buffer and ``w`` = ``demo_replay_coeff``, decayed linearly to 0
-over ``demo_replay_anneal_frames`` global frames when that is > 0 (:func:`replay_weight`). The term uses the
-same imitation target as the on-line demonstrations (``algo.imitation_target``).
+The parent builds one :class:`DemoReplay` before the workers start (:func:`make_demo_replay`) and hands it to every
+worker. A demonstrator worker writes each window's (observation, planner action[, root visits, root values][, action
+mask][, safe mask]) pairs (:meth:`DemoReplay.write`; with a per-step ``planner_step`` mask in the window only the
+steps the planner decided); every worker, model-free or demonstrator, then adds ``w * L_PI(replay minibatch)`` to
+its loss, with the minibatch of ``demo_replay_batch`` pairs drawn uniformly (with replacement) from the filled part
+of the buffer and ``w`` = ``demo_replay_coeff``, decayed linearly to 0 over ``demo_replay_anneal_frames`` global
+frames when that is > 0 (:func:`replay_weight`). The term uses the same imitation target as the on-line
+demonstrations (``algo.imitation_target``).
 
-The buffer is torchrl's: a ``TensorDictReplayBuffer(shared=True)`` (its writes and samples hold one
-multiprocessing lock, its write cursor and length are ``mp.Value`` s) over a ``TensorStorage`` whose tensors are
-allocated in shared memory by the parent (a lazy storage could not be shared before its first write). Spawned
-workers receive it pickled with their spec; several demonstrators may write at once.
+The buffer is torchrl's: a ``TensorDictReplayBuffer(shared=True)`` (its writes and samples hold one multiprocessing
+lock, its write cursor and length are ``mp.Value`` s) over a ``TensorStorage`` whose tensors are allocated in shared
+memory by the parent (a lazy storage could not be shared before its first write). Spawned workers receive it pickled
+with their spec; several demonstrators may write at once.
 
-Observations are packed exactly (``tests/train/test_demo_replay.py`` checks the round trip on real games): the
-15 planes that vary per cell (:mod:`pomrl.features.planes` 0..14) hold multiples of 1 (one-hot planes), 1/10
-(bomb life, bomb blast) or 1/3 (flame life), stored as ``uint8`` codes; the 13 planes from ``time`` on are one
-value over the whole board (time k/800, ammo and blast k/10, kick 0/1, empty slots 0), stored as one ``int16``
-code each. Decoding divides the code by the plane's scale in float64 and rounds to float32, which is exactly what
-the featurizer computes (``min(x, cap) / scale`` in float64, stored as float32). 28x8x8 float32 planes take
-7,168 bytes; an entry takes 960 + 26 (planes) + 8 (action) bytes, + 6 with ``model.masked_actions``, + 6 with
-``model.action_filter: safe`` (the safe mask the demonstrator acted under, which the filtered policy's
-distribution needs), + 48 with a soft imitation target (visits and values) = 994 to 1,054 bytes. The danger planes of a ``model.danger_planes``
-network (:mod:`pomrl.features.danger`, after the 28) are 0 / 1 per cell: one ``uint8`` per cell and plane, 64 bytes
-per plane. A write whose observations do not pack exactly (a change to the features) raises a ValueError naming
-the plane.
+Observations are packed exactly (``tests/train/test_demo_replay.py`` checks the round trip on real games): the 15
+planes that vary per cell (:mod:`pomrl.features.planes` 0..14) hold multiples of 1 (one-hot planes), 1/10 (bomb
+life, bomb blast) or 1/3 (flame life), stored as ``uint8`` codes; the 13 planes from ``time`` on are one value over
+the whole board (time k/800, ammo and blast k/10, kick 0/1, empty slots 0), stored as one ``int16`` code each.
+Decoding divides the code by the plane's scale in float64 and rounds to float32, which is exactly what the
+featurizer computes (``min(x, cap) / scale`` in float64, stored as float32). 28x8x8 float32 planes take 7,168 bytes;
+an entry takes 960 + 26 (planes) + 8 (action) bytes, + 6 with ``model.masked_actions``, + 6 with
+``model.action_filter: safe`` (the safe mask the demonstrator acted under, which the filtered policy's distribution
+needs), + 48 with a soft imitation target (visits and values) = 994 to 1,054 bytes. The danger planes of a
+``model.danger_planes`` network (:mod:`pomrl.features.danger`, after the 28) are 0 / 1 per cell: one ``uint8`` per
+cell and plane, 64 bytes per plane. A write whose observations do not pack exactly (a change to the features) raises
+a ValueError naming the plane.
 
 The buffer is not saved in checkpoints: a resumed run starts with an empty buffer and refills it as the
 demonstrators play.
