@@ -2,7 +2,7 @@ hydra:
   run:
     dir: ${pomrl_run_dir:${resume},runs/${now:%Y-%m-%d_%H-%M-%S}_${opp.name}_k${k}_r${rollouts}_s${seed}}
   sweep:
-    dir: multirun/${exp_name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: multirun/options/2026-12-18_17-20-00
     subdir: cell=${hydra.job.override_dirname}/seed=${seed}
   launcher:
     _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
@@ -81,16 +81,18 @@ hydra:
   callbacks: {}
   output_subdir: null
   overrides:
-    hydra: []
+    hydra:
+    - hydra.sweep.dir=multirun/options/2026-12-18_17-20-00
     task:
     - +experiment=options
+    - resume=auto
     - opp=simple
-    - variant=fast_pi_visits
+    - variant=fast_pi_r75
     - seed=0
   job:
     name: train
     chdir: false
-    override_dirname: opp=simple,variant=fast_pi_visits
+    override_dirname: opp=simple,variant=fast_pi_r75
     id: ???
     num: ???
     config_name: config
@@ -126,7 +128,7 @@ hydra:
     output_dir: ???
     choices:
       experiment: options
-      variant: fast_pi_visits
+      variant: fast_pi_r75
       logger: csv
       model: paper
       algo: pi_a3c
@@ -176,7 +178,7 @@ algo:
   critic_loss: l2
   a3c_loss_on_demo: true
   demo_share: 0.0
-  imitation_target: visits
+  imitation_target: action
   imitation_temperature: 1.0
   demo_replay: 0
   demo_replay_batch: 64
@@ -217,7 +219,7 @@ seed: 0
 workers: ${pomrl_default_workers:${k}}
 total_frames: 0
 time_limit_s: 600
-resume: null
+resume: auto
 init: null
 stats_window: 100
 log_every_s: 10
