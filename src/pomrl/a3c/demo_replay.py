@@ -260,13 +260,14 @@ def make_demo_replay(cfg: Mapping[str, Any]) -> DemoReplay | None:
     opts = replay_options(algo)
     if opts["demo_replay"] == 0:
         return None
+    model = model_options(cfg["model"])
     return DemoReplay(
         opts["demo_replay"],
         opts["demo_replay_batch"],
         coeff=float(opts["demo_replay_coeff"]),
         anneal_frames=opts["demo_replay_anneal_frames"],
         soft=algo.get("imitation_target", "action") != "action",
-        masked=bool(cfg["model"].get("masked_actions", False)),
-        safe=model_options(cfg["model"])["action_filter"] == "safe",
-        danger_planes=model_options(cfg["model"])["danger_planes"],
+        masked=model["masked_actions"],
+        safe=model["action_filter"] == "safe",
+        danger_planes=model["danger_planes"],
     )
