@@ -43,6 +43,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from .cli import Tee, check_choices_or_exit, remove_if_empty
 from .config import CONF_DIR
+from .objectives.a3c import unsafe_hinge
 
 METRICS = (
     "round",
@@ -230,8 +231,7 @@ def distill_loss(logits: torch.Tensor, target: torch.Tensor, safe: torch.Tensor,
     means over the states; ``unsafe_mass`` is the student's mean probability of the unsafe actions (detached)."""
     logp = torch.log_softmax(logits, -1)
     ce = -(target * logp.clamp_min(-1e4)).sum(-1).mean()
-    safe_lse = torch.logsumexp(logits.masked_fill(~safe, float("-inf")), -1, keepdim=True)
-    hinge = (torch.relu(logits - safe_lse + margin) * (~safe)).sum(-1).mean()
+    hinge = unsafe_hinge(logits, safe, margin)
     loss = ce + hinge if margin > 0 else ce
     with torch.no_grad():
         unsafe_mass = (logp.exp() * (~safe)).sum(-1).mean()

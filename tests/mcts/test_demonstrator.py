@@ -197,6 +197,25 @@ def test_trigger_danger_plans_only_on_dangerous_games():
         UCTDemonstrator(rollouts=10, trigger="sometimes")
 
 
+def test_acting_learner_plays_the_actor_and_keeps_the_planner_move_as_the_label():
+    td, _ = _mixed_td()
+    planner = UCTDemonstrator(rollouts=30, seed=7)(td.clone())
+    out = UCTDemonstrator(rollouts=30, seed=7, actor=ConstantActor(4), acting="learner")(td.clone())
+    assert torch.all(out["action"] == 4) and torch.all(out["actor_action"] == 4)  # the learner plays
+    # the labels are the same searches as the planner-acting demonstrator's, on every game
+    assert torch.equal(out["expert_action"], planner["expert_action"])
+    assert torch.equal(out["mcts_visits"], planner["mcts_visits"]) and out["planner_step"].all()
+    assert not torch.equal(out["expert_action"], out["action"])
+    # with the danger trigger, quiet games carry no label (planner_step false) and the actor plays everywhere
+    both = UCTDemonstrator(rollouts=30, seed=7, actor=ConstantActor(4), trigger="danger", acting="learner")
+    out = both(td.clone())
+    assert torch.all(out["action"] == 4) and out["planner_step"].tolist() == [True, False, True, False]
+    with pytest.raises(ValueError, match="acting=learner needs an actor"):
+        UCTDemonstrator(rollouts=10, acting="learner")
+    with pytest.raises(ValueError, match="acting"):
+        UCTDemonstrator(rollouts=10, actor=ConstantActor(4), acting="nobody")
+
+
 def test_adaptive_budget_gives_dangerous_games_more_rollouts():
     td, danger = _mixed_td()
     demo = UCTDemonstrator(rollouts=20, seed=1, budget="adaptive", adaptive_ratio=3.0)

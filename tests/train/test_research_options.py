@@ -42,6 +42,7 @@ def test_defaults_are_the_papers_and_bad_values_are_one_line_errors():
     )
     for overrides, message in [
         (["demo.trigger=sometimes"], "demo.trigger must be one of always | danger"),
+        (["demo.acting=teacher"], "demo.acting must be one of planner | learner"),
         (["demo.budget=lots"], "demo.budget must be one of fixed | adaptive"),
         (["demo.adaptive_ratio=0.5"], "demo.adaptive_ratio must be >= 1"),
         (["demo.action_filter=maybe"], "demo.action_filter must be one of none | safe"),
@@ -132,3 +133,45 @@ def test_one_demonstrator_window_with_every_option_on():
         assert 0.0 <= logs["planner_share"] <= 1.0 and 0.0 <= logs["opp_model_acc"] <= 1.0
     assert logs_seen[-1]["planner_share"] == pytest.approx(float(planner.float().mean()))
     assert not np.array_equal(demo.learner.weights, make_demonstrator(cfg, 5, model).learner.weights)  # it trained
+
+
+def test_a_learner_acting_demonstrator_window_carries_policy_actions_planner_labels_and_the_hinge():
+    """``demo.acting=learner`` with the hinge (``algo.safety_margin``) on an unfiltered model: the window's actions
+    are the policy's samples, its labels the planner's searches on those very states, and the loss has the A3C,
+    imitation and hinge terms."""
+    from pomrl.a3c.factories import needs_safe_mask
+
+    cfg = compose_cfg(
+        "opp=simple",
+        "rollouts=8",
+        "env.num_envs=4",
+        "algo.t_max=6",
+        "demo.acting=learner",
+        "demo.opponent_model=simple",
+        "demo.action_filter=safe",
+        "algo.safety_coeff=1.0",
+        "algo.safety_margin=10.0",
+        "model.compute_dtype=float32",
+    )
+    validate_train_config(cfg)
+    assert needs_safe_mask(cfg)
+    env = make_worker_env(cfg, 4, seed=3)
+    model = make_actor_critic(cfg["model"])
+    demo = make_demonstrator(cfg, 5, model)
+    assert demo.acting == "learner" and demo.actor is not None
+    losses = make_a3c_losses(model, cfg["algo"])
+    root, nxt = step_keys(False, True, safe=True, extra=demo.window_keys())
+    td = env.reset()
+    with torch.no_grad():
+        batch, td = collect_window(env, demo, td, 6, root + ["actor_action"] + [("next", k) for k in nxt])
+    assert torch.equal(batch["action"], batch["actor_action"])  # the learner played every step
+    assert batch["planner_step"].all() and torch.all(batch["mcts_rollouts"] == 8)
+    # the planner searched with its root filter: every label is safe in its state, the played action need not be
+    assert torch.all(batch["safe_mask"].gather(-1, batch["expert_action"].unsqueeze(-1)))
+    loss, logs = a3c_loss(losses, batch, is_demo=True)
+    assert torch.isfinite(loss) and {"objective", "imitation", "safety", "unsafe_mass"} <= set(logs)
+    # the first steps of a game rarely have an unsafe action: mark Bomb unsafe everywhere, and the hinge is on
+    batch.set("safe_mask", batch["safe_mask"].clone().index_fill_(-1, torch.tensor([5]), False))
+    loss2, logs2 = a3c_loss(losses, batch, is_demo=True)
+    assert logs2["safety"] > 0 and logs2["unsafe_mass"] > 0  # an untrained network does not hold a margin of 10
+    assert loss2.item() == pytest.approx(loss.item() - logs["safety"] + logs2["safety"], rel=1e-5)

@@ -65,6 +65,51 @@ def test_a3c_loss_adds_the_weighted_term_on_every_worker_and_it_removes_the_unsa
     assert logs["unsafe_mass"] < 0.02
 
 
+def test_unsafe_hinge_is_zero_past_the_margin_and_pushes_only_offending_unsafe_logits():
+    from pomrl.objectives import unsafe_hinge
+
+    safe = torch.tensor([[True, True, False, False, False, False]])
+    logits = torch.tensor([[0.0, 0.0, -20.0, -20.0, -20.0, -20.0]], requires_grad=True)
+    assert unsafe_hinge(logits, safe, 10.0).item() == 0.0  # every unsafe logit 20 below lse_safe = log 2
+    logits = torch.tensor([[0.0, 0.0, 1.0, -20.0, -20.0, -5.0]], requires_grad=True)
+    lse = float(torch.tensor(2.0).log())
+    h = unsafe_hinge(logits, safe, 10.0)
+    assert h.item() == pytest.approx((1.0 - lse + 10.0) + (-5.0 - lse + 10.0), rel=1e-6)
+    h.backward()
+    g = logits.grad[0]
+    assert g[2].item() == pytest.approx(1.0) and g[5].item() == pytest.approx(1.0)  # not shrinking with p
+    assert g[3].item() == 0.0 and g[4].item() == 0.0  # already past the margin
+    assert g[0].item() == pytest.approx(-1.0) and g[1].item() == pytest.approx(-1.0)  # safe ones rise
+
+
+def test_safety_margin_switches_the_term_to_the_hinge_and_it_holds_the_margin():
+    from pomrl.objectives import unsafe_hinge
+
+    torch.manual_seed(0)
+    model = make_actor_critic({"action_filter": "none", "compute_dtype": "float32"})
+    batch = _safe_window(7)
+    losses = make_a3c_losses(model, {"safety_coeff": 1.0, "safety_margin": 4.0})
+    hidden = losses.trunk(batch.copy())
+    term, unsafe = safety_loss(losses, hidden)
+    logits = model.get_policy_head().module[0](hidden.copy()).get("logits")
+    assert term.item() == pytest.approx(unsafe_hinge(logits, batch["safe_mask"], 4.0).item(), rel=1e-6)
+    assert term.item() > 0 and unsafe.item() > 0.2
+    teach = make_a3c_losses(
+        model, {"safety_coeff": 1.0, "safety_margin": 4.0, "policy_coeff": 0.0, "entropy_coeff": 0.0}
+    )
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    for _ in range(150):
+        opt.zero_grad()
+        loss, logs = a3c_loss(teach, batch, is_demo=False)
+        loss.backward()
+        opt.step()
+    assert logs["safety"] < 0.05
+    # the margin holds: every unsafe action at most ~exp(-4) of the safe mass
+    assert logs["unsafe_mass"] < 5 * float(torch.tensor(-4.0).exp()) * 1.2
+    with pytest.raises(ValueError, match="algo.safety_margin must be >= 0"):
+        loss_options({"safety_margin": -1.0})
+
+
 def test_safety_options_validate_and_switch_on_the_safe_mask():
     with pytest.raises(ValueError, match="algo.safety_coeff must be >= 0"):
         loss_options({"safety_coeff": -1.0})

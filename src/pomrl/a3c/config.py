@@ -327,15 +327,16 @@ def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
-    """The research options of issue 12 (docs/mcts.md): ``demo.trigger``, ``demo.budget`` (+ ``adaptive_ratio``),
+    """The research options of issue 12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.budget`` (+ ``adaptive_ratio``),
     ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``, ``opp_model_steps``), and
     ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take the paper's values)."""
-    from ..mcts.demonstrator import BUDGETS, TRIGGERS
+    from ..mcts.demonstrator import ACTINGS, BUDGETS, TRIGGERS
     from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS
 
     demo = cfg["demo"]
     for key, choices, default in (
         ("trigger", TRIGGERS, "always"),
+        ("acting", ACTINGS, "planner"),
         ("budget", BUDGETS, "fixed"),
         ("action_filter", ACTION_FILTERS, "none"),
         ("opponent_model", tuple(OPPONENT_MODELS), "random"),

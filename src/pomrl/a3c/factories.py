@@ -42,14 +42,16 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
     """The demonstrator workers' behaviour policy: a :class:`pomrl.mcts.UCTDemonstrator` with ``cfg.demo``'s
     rollouts, depth and c. With ``demo.rollout_policy: network`` (the paper's PI-A3C-NN) its rollouts are
     biased by the worker's local policy head (which follows the global weights). The research options
-    (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``) pass through;
-    under ``trigger: danger`` the worker's own policy (the fast acting path) acts on the quiet games."""
+    (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``, ``demo.acting``)
+    pass through; under ``trigger: danger`` the worker's own policy (the fast acting path) acts on the quiet games,
+    under ``acting: learner`` on every game (the planner's move is then the label only)."""
     from ..mcts import UCTDemonstrator
 
     demo = cfg["demo"]
     trigger = demo.get("trigger", "always")
+    acting = demo.get("acting", "planner")
     actor = None
-    if trigger == "danger":
+    if trigger == "danger" or acting == "learner":
         from ..models import ActingPolicy
 
         model_cfg = cfg.get("model", {})
@@ -76,4 +78,5 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         adaptive_ratio=float(demo.get("adaptive_ratio", 4.0)),
         opp_model_lr=float(demo.get("opp_model_lr", 1e-2)),
         opp_model_steps=int(demo.get("opp_model_steps", 4)),
+        acting=acting,
     )

@@ -34,6 +34,7 @@ from .uct import DEFAULT_C, DEFAULT_DEPTH, UCTSearch
 OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values", "planner_step", "mcts_rollouts"]
 TRIGGERS = ("always", "danger")
 BUDGETS = ("fixed", "adaptive")
+ACTINGS = ("planner", "learner")
 
 
 class UCTDemonstrator(TensorDictModuleBase):
@@ -49,7 +50,9 @@ class UCTDemonstrator(TensorDictModuleBase):
     elsewhere), ``budget`` (``fixed``: ``rollouts`` per move; ``adaptive``: :class:`pomrl.mcts.budget.AdaptiveBudget`
     with ``adaptive_ratio``), ``action_filter`` (``none`` | ``safe``: the root of the search keeps only safe
     actions), ``opp_model_lr`` / ``opp_model_steps`` (the learned opponent model's Adam learning rate and steps per
-    window).
+    window), ``acting`` (``planner``: the planner's move is played, the paper; ``learner``: the ``actor``'s
+    sampled action is played on every game and the planner's move is only the label, DAgger's way of putting the
+    labels on the states the learner itself visits; ``expert_action`` stays the planner's move).
 
     Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
     each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the
@@ -74,15 +77,20 @@ class UCTDemonstrator(TensorDictModuleBase):
         adaptive_ratio: float = 4.0,
         opp_model_lr: float = 1e-2,
         opp_model_steps: int = 4,
+        acting: str = "planner",
     ):
         super().__init__()
+        if acting not in ACTINGS:
+            raise ValueError(f"acting: expected one of {list(ACTINGS)}, got {acting!r}")
+        if acting == "learner" and actor is None:
+            raise ValueError("acting=learner needs an actor: the policy that plays while the planner labels")
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger: expected one of {list(TRIGGERS)}, got {trigger!r}")
         if budget not in BUDGETS:
             raise ValueError(f"budget: expected one of {list(BUDGETS)}, got {budget!r}")
         if trigger == "danger" and actor is None:
             raise ValueError("trigger=danger needs an actor: the policy that acts on the quiet games")
-        self.trigger, self.budget = trigger, budget
+        self.trigger, self.budget, self.acting = trigger, budget, acting
         self.controller = AdaptiveBudget(rollouts, adaptive_ratio) if budget == "adaptive" else None
         self.learner = None
         if "learned" in (opponent, rollout_opponent):
@@ -152,8 +160,8 @@ class UCTDemonstrator(TensorDictModuleBase):
         step = torch.from_numpy(planner).to(device).reshape(shape)
         if self.trigger == "danger":
             a = torch.where(step, a, td.get("actor_action").reshape(shape))
-        td.set("action", a)
         td.set("expert_action", a.clone())
+        td.set("action", td.get("actor_action").reshape(shape).clone() if self.acting == "learner" else a)
         td.set("mcts_visits", torch.from_numpy(visits).to(device).reshape(*shape, NUM_ACTIONS))
         td.set("mcts_values", torch.from_numpy(values).to(device).reshape(*shape, NUM_ACTIONS))
         td.set("planner_step", step)

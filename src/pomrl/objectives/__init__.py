@@ -8,6 +8,7 @@ from .a3c import (
     loss_options,
     make_a3c_losses,
     next_state_values,
+    unsafe_hinge,
 )
 from .imitation import PlannerImitationLoss
 
@@ -20,4 +21,5 @@ __all__ = [
     "loss_options",
     "make_a3c_losses",
     "next_state_values",
+    "unsafe_hinge",
 ]

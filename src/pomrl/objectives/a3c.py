@@ -43,6 +43,7 @@ LOSS_DEFAULTS = {
     "imitation_target": "action",
     "imitation_temperature": 1.0,
     "safety_coeff": 0.0,
+    "safety_margin": 0.0,
     "safety_net_coeff": 0.0,
     "safety_net_unsafe_weight": 5.0,
 }
@@ -61,6 +62,7 @@ class A3CLosses:
     a3c_loss_on_demo: bool
     replay: PlannerImitationLoss | None = None  # the demonstration-replay term, on the full policy operator
     safety_coeff: float = 0.0  # weight of the safe-action distillation term (:func:`safety_loss`); 0 = off
+    safety_margin: float = 0.0  # > 0: that term is the hinge of :func:`unsafe_hinge` with this margin
     safety_net: TensorDictModule | None = None  # the model's SafetyNet (model.safety_net), trained by BCE
     safety_net_coeff: float = 0.0  # weight of its loss (:func:`safety_net_loss`); 0 = off
     safety_net_unsafe_weight: float = 5.0  # weight of an unsafe (row, action) in the BCE: unsafe actions are rare
@@ -78,6 +80,7 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
         "entropy_coeff",
         "imitation_coeff",
         "safety_coeff",
+        "safety_margin",
         "safety_net_coeff",
         "safety_net_unsafe_weight",
     ):
@@ -128,6 +131,7 @@ def make_a3c_losses(
         a3c_loss_on_demo=bool(opts["a3c_loss_on_demo"]),
         replay=replay,
         safety_coeff=float(opts["safety_coeff"]),
+        safety_margin=float(opts["safety_margin"]),
         safety_net=safety_net,
         safety_net_coeff=float(opts["safety_net_coeff"]),
         safety_net_unsafe_weight=float(opts["safety_net_unsafe_weight"]),
@@ -177,18 +181,34 @@ def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
         return actor.get_dist(batch.select(*actor.in_keys)).probs[..., 5].mean().item()
 
 
+def unsafe_hinge(logits: torch.Tensor, safe: torch.Tensor, margin: float) -> torch.Tensor:
+    """The mean over the states of ``sum_{a unsafe} relu(z_a - logsumexp_{a' safe} z_a' + margin)``: zero once every
+    unsafe logit ``z_a`` sits ``margin`` below the log-sum-exp of the safe ones (an unsafe action then has at most
+    ``exp(-margin)`` times the safe actions' probability), and until then a gradient of constant size on each
+    offending logit, however small its probability already is. ``safe`` (bool, the shape of ``logits``) must
+    mark at least one action per state (the safe-action filter never masks every action)."""
+    safe_lse = torch.logsumexp(logits.masked_fill(~safe, float("-inf")), -1, keepdim=True)
+    return (torch.relu(logits - safe_lse + margin) * (~safe)).sum(-1).mean()
+
+
 def safety_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
     """The safe-action distillation term (``algo.safety_coeff``): ``-mean log sum_{a safe} pi_raw(a | s)``, where
     ``pi_raw`` is the softmax of the policy head's **unmasked** logits and "safe" is the env's ``safe_mask`` (the
-    actions :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal). It teaches the network itself
+    actions :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal); with ``algo.safety_margin > 0``
+    it is the hinge :func:`unsafe_hinge` with that margin instead (the distillation's, :mod:`pomrl.distill`: the
+    log term's gradient vanishes with the unsafe mass, the hinge's does not). It teaches the network itself
     to put no mass on the actions the filter would mask, so the policy can act without the filter after training
     (``eval_action_filter: none``). Returns the unweighted term and the mean unsafe mass (detached). Reads the
     trunk's ``hidden`` of the loss pass; the filter's masked distribution gives these logits no other gradient."""
     head = losses.imitation.actor_network.module[0]  # the logits module of the policy head (reads hidden)
-    logp = torch.log_softmax(head(batch.select(*head.in_keys)).get("logits"), dim=-1)
+    logits = head(batch.select(*head.in_keys)).get("logits")
+    logp = torch.log_softmax(logits, dim=-1)
     safe = batch.get("safe_mask")
     safe_logmass = torch.logsumexp(logp.masked_fill(~safe, float("-inf")), dim=-1)
-    return -safe_logmass.mean(), (1.0 - safe_logmass.exp()).mean().detach()
+    unsafe_mass = (1.0 - safe_logmass.exp()).mean().detach()
+    if losses.safety_margin > 0:
+        return unsafe_hinge(logits, safe, losses.safety_margin), unsafe_mass
+    return -safe_logmass.mean(), unsafe_mass
 
 
 def safety_net_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, dict[str, float]]:

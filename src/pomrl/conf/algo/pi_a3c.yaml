@@ -19,6 +19,7 @@ demo_replay_coeff: 1.0    # weight of the replay imitation term (same target as 
 demo_replay_anneal_frames: 0  # 0 = constant weight; else it decays linearly to 0 over this many global frames
 safety_coeff: 0.0         # 0 = off (paper); else the weight of -log sum_{a safe} pi(a|s) on every worker: the safe-action
                           # filter as a teacher, so the policy learns to act without it (eval_action_filter: none)
+safety_margin: 0.0        # 0 = that term is -log safe mass; > 0 = it is the hinge sum_unsafe relu(z_a - lse_safe(z) + margin)
 safety_net_coeff: 0.0     # 0 = off; else the weight of the model.safety_net's BCE on the env's safe_mask (its own parameters)
 safety_net_unsafe_weight: 5.0  # weight of an unsafe (state, action) pair in that BCE (unsafe actions are the rare class)
 filter_leak: 0.0          # 0 = off; else (with model.action_filter=safe) the share of model-free steps on which the

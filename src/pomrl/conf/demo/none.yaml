@@ -6,6 +6,7 @@ c: 1.4142135623730951   # unused without a demonstrator
 rollout_policy: random  # unused without a demonstrator
 opponent_model: random  # unused without a demonstrator
 trigger: always         # unused without a demonstrator
+acting: planner         # unused without a demonstrator
 budget: fixed           # unused without a demonstrator
 adaptive_ratio: 4.0     # unused without a demonstrator
 action_filter: none     # unused without a demonstrator
