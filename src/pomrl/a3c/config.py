@@ -329,7 +329,8 @@ def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
     """The research options of issues 11-12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.budget``
     (+ ``adaptive_ratio``), ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``,
-    ``opp_model_steps``), and ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take the paper's values)."""
+    ``opp_model_steps``), and ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take
+    the paper's values)."""
     from ..mcts.demonstrator import ACTINGS, BUDGETS, TRIGGERS
     from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS
 
