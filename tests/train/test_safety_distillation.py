@@ -108,6 +108,8 @@ def test_safety_margin_switches_the_term_to_the_hinge_and_it_holds_the_margin():
     assert logs["unsafe_mass"] < 5 * float(torch.tensor(-4.0).exp()) * 1.2
     with pytest.raises(ValueError, match="algo.safety_margin must be >= 0"):
         loss_options({"safety_margin": -1.0})
+    with pytest.raises(ValueError, match="algo.safety_margin > 0 needs algo.safety_coeff > 0"):
+        loss_options({"safety_margin": 10.0})
 
 
 def test_safety_options_validate_and_switch_on_the_safe_mask():

@@ -7,7 +7,8 @@ mean value of each root action from the searcher's view), ``planner_step`` (bool
 (int64 ``[B]``); the research options (``trigger``, ``budget``, ``action_filter``, a learned opponent model) are
 in the class docstring and ``docs/mcts.md``. With an ``actor`` it first runs the actor on the TensorDict (so its
 logits / log-probs are there for the imitation loss and for logging), keeps the actor's own sampled action under
-``actor_action``, and then overwrites ``action`` with the planner's move.
+``actor_action``, and then overwrites ``action`` with the planner's move (except with ``acting="learner"``, where
+the actor's action is played and the planner's move is only ``expert_action``).
 
 Network-biased rollouts (PI-A3C-NN): ``rollout_policy`` is a callable ``(states [n, S] int16, seats [n] int64) ->
 probs [n, 6]`` (numpy or torch). The search calls it once per iteration on the batch of leaf states just expanded

@@ -86,6 +86,8 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     ):
         if float(opts[key]) < 0:
             raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
+    if float(opts["safety_margin"]) > 0 and float(opts["safety_coeff"]) == 0:
+        raise ValueError("algo.safety_margin > 0 needs algo.safety_coeff > 0 (the margin shapes that term)")
     if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
         raise ValueError(f"algo.critic_loss must be l2 | l1 | smooth_l1, got {opts['critic_loss']!r}")
     check_imitation_target(opts["imitation_target"], opts["imitation_temperature"], "algo.")
