@@ -161,6 +161,18 @@ def random_window(B=3, T=6, seed=0):
     )
 
 
+def fit_on_batch(losses, batch, params, steps: int, lr: float, is_demo: bool = False) -> dict:
+    """``steps`` Adam steps (learning rate ``lr``, on ``params``) of ``a3c_loss(losses, batch)`` on one fixed batch;
+    returns the logs of the last step (computed before that step's update)."""
+    opt = torch.optim.Adam(params, lr=lr)
+    for _ in range(steps):
+        opt.zero_grad()
+        loss, logs = a3c_loss(losses, batch, is_demo=is_demo)
+        loss.backward()
+        opt.step()
+    return logs
+
+
 @pytest.mark.parametrize("with_truncation", [False, True])
 def test_trunk_once_update_matches_plain_a2c_loss(with_truncation):
     """Our update (trunk once, values reused) gives the gradients of A2CLoss + TD1 on the full actor/critic."""
@@ -212,12 +224,7 @@ def test_demo_update_adds_imitation_and_flag_drops_a3c_terms():
     assert logs2["policy_bomb_prob"] == pytest.approx(probs[..., 5].mean().item(), rel=1e-5)
     assert total2.item() == pytest.approx(logs["imitation"], rel=1e-5)
     # imitation alone pushes the policy towards the planner's actions
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    for _ in range(40):
-        opt.zero_grad()
-        loss, lg = a3c_loss(only_pi, batch, is_demo=True)
-        loss.backward()
-        opt.step()
+    lg = fit_on_batch(only_pi, batch, model.parameters(), steps=40, lr=1e-3, is_demo=True)
     assert lg["imitation"] < logs["imitation"] * 0.5
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from test_losses import random_window
+from test_losses import fit_on_batch, random_window
 from train_helpers import TINY, compose_cfg
 
 from pomrl.a3c.config import validate_train_config
@@ -56,12 +56,7 @@ def test_a3c_loss_adds_the_weighted_term_on_every_worker_and_it_removes_the_unsa
     # the filtered policy's own gradient never reaches the masked logits; the safety term drives their mass to ~0
     # on these states (the policy-gradient term is off here: on a fixed batch of random rewards it diverges)
     teach = make_a3c_losses(model, {"safety_coeff": 1.0, "policy_coeff": 0.0, "entropy_coeff": 0.0})
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for _ in range(100):
-        opt.zero_grad()
-        loss, logs = a3c_loss(teach, batch, is_demo=False)
-        loss.backward()
-        opt.step()
+    logs = fit_on_batch(teach, batch, model.parameters(), steps=100, lr=3e-3)
     assert logs["unsafe_mass"] < 0.02
 
 
@@ -97,12 +92,7 @@ def test_safety_margin_switches_the_term_to_the_hinge_and_it_holds_the_margin():
     teach = make_a3c_losses(
         model, {"safety_coeff": 1.0, "safety_margin": 4.0, "policy_coeff": 0.0, "entropy_coeff": 0.0}
     )
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for _ in range(150):
-        opt.zero_grad()
-        loss, logs = a3c_loss(teach, batch, is_demo=False)
-        loss.backward()
-        opt.step()
+    logs = fit_on_batch(teach, batch, model.parameters(), steps=150, lr=3e-3)
     assert logs["safety"] < 0.05
     # the margin holds: every unsafe action at most ~exp(-4) of the safe mass
     assert logs["unsafe_mass"] < 5 * float(torch.tensor(-4.0).exp()) * 1.2
@@ -146,12 +136,7 @@ def test_safety_net_learns_the_mask_with_its_own_parameters_only():
     for name, p in model.named_parameters():  # the BCE reaches the safety net and nothing else
         assert (p.grad is not None and p.grad.abs().sum() > 0) == name.startswith("safety_net."), name
     assert {"safety_net_bce", "safety_net_miss", "safety_net_block"} <= set(logs) and grads
-    opt = torch.optim.Adam(model.safety_net.parameters(), lr=3e-3)
-    for _ in range(200):
-        opt.zero_grad()
-        loss, logs = a3c_loss(only, batch, is_demo=False)
-        loss.backward()
-        opt.step()
+    logs = fit_on_batch(only, batch, model.safety_net.parameters(), steps=200, lr=3e-3)
     assert logs["safety_net_miss"] < 0.02 and logs["safety_net_block"] < 0.02
     mask = learned_safe_mask(model.safety_net(batch.copy())["safety_logits"])
     assert mask.any(-1).all()
