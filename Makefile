@@ -68,8 +68,16 @@ unfiltered: $(STAMP) ## an agent that acts with no filter vs Static, ~57 min: fi
 	$(PY) -m pomrl.distill teacher=$(UNFILTERED)/teacher seed=$(or $(seed),0) rounds=16 time_limit_s=2700 hydra.run.dir=$(UNFILTERED)/student $(ARGS)
 
 SEARCH_DISTILL = runs/search_distill_simple_s$(or $(seed),0)
+SEARCH_DISTILL_ARGS = teacher=mcts opp=simple seed=$(or $(seed),0) rounds=30 states_per_round=50000 steps_per_round=1000 time_limit_s=3600
 search-distill: $(STAMP) ## an agent that acts with no filter vs SimpleAgent, ~61 min: 60 min of DAgger from the UCT player (teacher=mcts)
-	$(PY) -m pomrl.distill teacher=mcts opp=simple seed=$(or $(seed),0) rounds=30 states_per_round=50000 steps_per_round=1000 time_limit_s=3600 hydra.run.dir=$(SEARCH_DISTILL) $(ARGS)
+	$(PY) -m pomrl.distill $(SEARCH_DISTILL_ARGS) hydra.run.dir=$(SEARCH_DISTILL) $(ARGS)
+
+SEARCH_RECIPE = runs/search_recipe_simple_s$(or $(seed),0)
+FINETUNE_SIMPLE = $(PY) -m pomrl.train variant=fast_finetune opp=simple seed=$(or $(seed),0)
+search-recipe: $(STAMP) ## the whole recipe vs SimpleAgent, no filter, ~112 min: 60 min of search-distill, 40 of A3C, 10 at entropy 0.001
+	$(PY) -m pomrl.distill $(SEARCH_DISTILL_ARGS) hydra.run.dir=$(SEARCH_RECIPE)/student
+	$(FINETUNE_SIMPLE) init=$(SEARCH_RECIPE)/student time_limit_s=2400 eval_every_s=1200 hydra.run.dir=$(SEARCH_RECIPE)/finetune
+	$(FINETUNE_SIMPLE) init=$(SEARCH_RECIPE)/finetune algo.entropy_coeff=0.001 time_limit_s=600 eval_every_s=150 hydra.run.dir=$(SEARCH_RECIPE)/entropy001
 
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)
@@ -93,4 +101,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train distill unfiltered search-distill evaluate sweep plot ship play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train distill unfiltered search-distill search-recipe evaluate sweep plot ship play clean clean-numba
