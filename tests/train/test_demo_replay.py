@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModuleBase
 from train_helpers import TINY, compose_cfg, train_cli
 
 from pomrl.a3c.config import validate_train_config
@@ -108,6 +109,36 @@ def test_buffer_holds_exactly_the_demonstrators_pairs():
     for i in range(8):  # every sampled pair is one of the window's pairs, observation and target together
         match = (flat["observation"] == s["observation"][i]).flatten(1).all(1)
         assert match.any() and (flat["expert_action"][match] == s["expert_action"][i]).all()
+
+
+class _StopActor(TensorDictModuleBase):
+    """A learner that always plays Stop (0), to tell its moves from the planner's labels."""
+
+    def __init__(self):
+        super().__init__()
+        self.in_keys, self.out_keys = ["seat"], ["action"]
+
+    def forward(self, td):
+        td.set("action", torch.zeros_like(td.get("seat")))
+        return td
+
+
+def test_a_learner_acting_demonstrator_writes_the_planners_labels_not_the_moves_played():
+    """``demo.acting=learner``: the learner plays, the planner labels; the buffer's pairs are (the visited
+    observation, the planner's label), never the move the learner played."""
+    env = make_env(num_envs=3, opponent="static", seed=1)
+    demo = UCTDemonstrator(rollouts=6, seed=2, actor=_StopActor(), acting="learner")
+    root, _ = step_keys(False, True, extra=demo.window_keys())
+    with torch.no_grad():
+        window, _ = collect_window(env, demo, env.reset(), 4, root + [("next", k) for k in NEXT_KEYS])
+    env.close()
+    flat = window.reshape(-1)
+    assert torch.all(flat["action"] == 0) and bool((flat["expert_action"] != 0).any())  # moves and labels differ
+    replay = DemoReplay(50, 8)
+    assert replay.write(window) == 12  # every step is a planner label (planner_step is all true)
+    back = replay.buffer.storage[:12]
+    assert torch.equal(unpack_observations(back["cells"], back["consts"]), flat["observation"])
+    assert torch.equal(back["expert_action"], flat["expert_action"])
 
 
 def test_ring_wraps_around_and_keeps_the_last_pairs():

@@ -56,6 +56,7 @@ from ..features.planes import (
     TIME_SCALE,
 )
 from ..models import model_options
+from ..objectives import loss_options
 from ..sim.constants import NUM_ACTIONS, N
 
 #: the replay options (pomrl/conf/algo/pi_a3c.yaml); demo_replay 0 = no replay (the paper)
@@ -266,7 +267,7 @@ def make_demo_replay(cfg: Mapping[str, Any]) -> DemoReplay | None:
         opts["demo_replay_batch"],
         coeff=float(opts["demo_replay_coeff"]),
         anneal_frames=opts["demo_replay_anneal_frames"],
-        soft=algo.get("imitation_target", "action") != "action",
+        soft=loss_options(algo)["imitation_target"] != "action",
         masked=model["masked_actions"],
         safe=model["action_filter"] == "safe",
         danger_planes=model["danger_planes"],
