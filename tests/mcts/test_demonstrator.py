@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
-from tensordict.nn import TensorDictModule, TensorDictModuleBase
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
@@ -16,6 +16,7 @@ from pomrl.sim.constants import A_AMMO, A_BLAST, AGENT_FIELDS, OFF_AGENTS, STATE
 from pomrl.sim.core import new_state, step
 from pomrl.sim.generate import reset
 from pomrl.sim.rng import make_rng, make_rngs
+from stub_actors import ConstantActor
 
 
 def _states(n: int, seed: int = 0, steps: int = 6) -> np.ndarray:
@@ -156,19 +157,6 @@ def test_opponent_model_reaches_the_search():
     assert d.search.opponent == "static" and d.search.rollout_opponent == "static"
     with _pytest.raises(ValueError, match="opponent"):
         UCTDemonstrator(rollouts=10, opponent="nobody")
-
-
-class ConstantActor(TensorDictModuleBase):
-    """An actor that always plays ``action`` (to tell its moves from the planner's)."""
-
-    def __init__(self, action: int):
-        super().__init__()
-        self.a = action
-        self.in_keys, self.out_keys = ["seat"], ["action"]
-
-    def forward(self, td):
-        td.set("action", torch.full_like(td.get("seat"), self.a))
-        return td
 
 
 def _mixed_td():

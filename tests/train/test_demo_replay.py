@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
-from tensordict.nn import TensorDictModuleBase
 from train_helpers import TINY, compose_cfg, train_cli
 
 from pomrl.a3c.config import validate_train_config
@@ -31,6 +30,7 @@ from pomrl.features.planes import P_BOMB_BLAST, P_BOMB_LIFE, P_FLAME_LIFE, P_TIM
 from pomrl.mcts import UCTDemonstrator
 from pomrl.models import make_actor_critic
 from pomrl.objectives import a3c_loss, make_a3c_losses
+from stub_actors import ConstantActor
 
 
 def random_play_observations(games: int = 8, steps: int = 120, seed: int = 0) -> torch.Tensor:
@@ -111,23 +111,11 @@ def test_buffer_holds_exactly_the_demonstrators_pairs():
         assert match.any() and (flat["expert_action"][match] == s["expert_action"][i]).all()
 
 
-class _StopActor(TensorDictModuleBase):
-    """A learner that always plays Stop (0), to tell its moves from the planner's labels."""
-
-    def __init__(self):
-        super().__init__()
-        self.in_keys, self.out_keys = ["seat"], ["action"]
-
-    def forward(self, td):
-        td.set("action", torch.zeros_like(td.get("seat")))
-        return td
-
-
 def test_a_learner_acting_demonstrator_writes_the_planners_labels_not_the_moves_played():
     """``demo.acting=learner``: the learner plays, the planner labels; the buffer's pairs are (the visited
     observation, the planner's label), never the move the learner played."""
     env = make_env(num_envs=3, opponent="static", seed=1)
-    demo = UCTDemonstrator(rollouts=6, seed=2, actor=_StopActor(), acting="learner")
+    demo = UCTDemonstrator(rollouts=6, seed=2, actor=ConstantActor(0), acting="learner")
     root, _ = step_keys(False, True, extra=demo.window_keys())
     with torch.no_grad():
         window, _ = collect_window(env, demo, env.reset(), 4, root + [("next", k) for k in NEXT_KEYS])
