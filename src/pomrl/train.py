@@ -74,10 +74,18 @@ def hydra_main(dcfg: DictConfig) -> None:
     """The Hydra task: validate, then train in the run directory (see the module docstring)."""
     from hydra.core.hydra_config import HydraConfig
 
-    from .a3c.config import check_init, check_resume, validate_train_config
+    from .a3c.config import (
+        check_init,
+        check_resume,
+        is_bare_resume,
+        load_resume_checkpoint,
+        resumed_config,
+        validate_train_config,
+    )
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     made_by_hydra = not any(run_dir.iterdir())  # Hydra creates the run dir before calling us
+    overrides = list(HydraConfig.get().overrides.task)
     try:
         cfg = normalise(OmegaConf.to_container(dcfg, resolve=True))
         check_renamed(cfg, "config")
@@ -86,9 +94,15 @@ def hydra_main(dcfg: DictConfig) -> None:
             if spent:
                 print(f"pomrl.train: skipping {run_dir}: {spent}", file=sys.stderr)
                 return
-        validate_train_config(cfg)
-        if cfg.get("resume") and made_by_hydra:
+        elif cfg.get("resume") and made_by_hydra:
             raise ValueError(f"resume={cfg['resume']}: no such run directory")
+        elif cfg.get("resume") and is_bare_resume(overrides):  # the run goes on with its own saved config
+            saved = load_resume_checkpoint(cfg["resume"])
+            cfg = resumed_config(saved["config"], cfg, overrides)
+            spent = budget_spent(saved["counters"], cfg)
+            if spent:
+                raise ValueError(f"resume={cfg['resume']}: {spent}; raise total_frames= or time_limit_s= to extend it")
+        validate_train_config(cfg)
         ckpt = check_resume(cfg["resume"], cfg) if cfg.get("resume") else None
         init = check_init(cfg["init"], cfg) if cfg.get("init") and ckpt is None else None
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors

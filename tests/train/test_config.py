@@ -7,7 +7,7 @@ import copy
 import pytest
 from train_helpers import compose_cfg, train_cli
 
-from pomrl.a3c.config import config_differences, validate_train_config
+from pomrl.a3c.config import config_differences, is_bare_resume, resumed_config, validate_train_config
 from pomrl.train import check_group_choices
 
 
@@ -230,3 +230,26 @@ def test_forkserver_start_preloads_the_worker_imports_and_spawn_is_unchanged():
     assert forkserver._forkserver._preload_modules == list(FORKSERVER_PRELOAD)  # set before the server starts
     for name in FORKSERVER_PRELOAD:  # every preloaded module imports (the server skips a failing one silently)
         __import__(name)
+
+
+def test_a_bare_resume_names_only_budgets_reporting_and_hydra_keys():
+    assert is_bare_resume(["resume=runs/x"])
+    assert is_bare_resume(["resume=runs/x", "time_limit_s=3600", "logger=tensorboard", "hydra.run.dir=d"])
+    assert is_bare_resume(["resume=runs/x", "+eval_games=50", "algo.reuse_acting_graph=false"])
+    assert not is_bare_resume(["resume=runs/x", "opp=simple"])  # a repeated override: the strict check
+    assert not is_bare_resume(["variant=fast_a3c", "resume=runs/x"])
+    assert not is_bare_resume(["resume=runs/x", "algo.lr=0.01"])
+
+
+def test_a_bare_resume_keeps_the_saved_config_but_the_budgets_and_reporting_it_names():
+    saved = compose_cfg("variant=fast_a3c", "opp=simple", "seed=3", "time_limit_s=600")
+    overrides = ["resume=runs/x", "time_limit_s=1800", "eval_games=50", "algo.reuse_acting_graph=false"]
+    current = compose_cfg(*overrides)  # the defaults, but for the keys named
+    assert config_differences(saved, current)  # the strict check would refuse it
+    out = resumed_config(copy.deepcopy(saved), current, overrides)
+    assert config_differences(saved, out) == []  # nothing but resume-mutable keys differ
+    assert out["time_limit_s"] == 1800 and out["resume"] == "runs/x" and out["eval_games"] == 50
+    assert out["algo"] == {**saved["algo"], "reuse_acting_graph": False}  # a nested key, alone
+    assert out["opp"]["name"] == "simple" and out["seed"] == 3 and out["env"] == saved["env"]
+    assert out["stats_window"] == saved["stats_window"] and out["logger"] == saved["logger"]  # not named
+    validate_train_config(out)

@@ -165,6 +165,16 @@ def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_
     assert p.returncode == 2 and "config differs from the run's at algo.lr" in p.stderr
     assert csv_rows(run / "metrics.csv") == rows2
 
+    # a bare resume (only resume=, budgets, reporting) goes on with the run's own config: TINY is not repeated
+    p = train_cli(["total_frames=3000", f"resume={run}"], run.parent)
+    assert p.returncode == 2 and "its budget is spent (4" in p.stderr and "raise total_frames=" in p.stderr
+    assert csv_rows(run / "metrics.csv") == rows2
+    p = train_cli(["total_frames=6000", f"resume={run}"], run.parent, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert load_checkpoint(run / "last.pt")["config"]["demo"]["rollouts"] == 4  # TINY's, not the default 75
+    assert load_checkpoint(run / "last.pt")["counters"]["frames"] >= 6000
+    assert resume_commands(run)[-1] == shlex.join(["python", "-m", "pomrl.train", "total_frames=6000", f"resume={run}"])
+
 
 def test_failing_worker_stops_the_run_with_its_traceback(tmp_path):
     from pomrl.a3c.runner import run_training

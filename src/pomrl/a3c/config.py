@@ -397,10 +397,59 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     return saved
 
 
-def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, Any]:
-    """Load ``<run_dir>/last.pt`` and check the config; returns the checkpoint. ValueError (one line) if the
-    directory or its checkpoint is missing or unreadable, or its config differs (other than budgets and
-    reporting)."""
+def override_key(override: str) -> str:
+    """The config key a command-line override names: ``algo.lr`` of ``algo.lr=0.01``, ``logger`` of
+    ``logger=tensorboard`` (a leading ``+``, ``++`` or ``~`` dropped)."""
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def _mutable_prefix(key: str) -> str | None:
+    """The shortest prefix of a dotted key that is a :data:`RESUME_MUTABLE` key (None if there is none)."""
+    parts = key.split(".")
+    for i in range(1, len(parts) + 1):
+        if ".".join(parts[:i]) in RESUME_MUTABLE:
+            return ".".join(parts[:i])
+    return None
+
+
+def _is_hydra_key(key: str) -> bool:
+    return key == "hydra" or key.startswith(("hydra.", "hydra/"))
+
+
+def is_bare_resume(overrides: list[str] | tuple[str, ...]) -> bool:
+    """Whether a ``resume=<run dir>`` command names nothing but ``resume``, the :data:`RESUME_MUTABLE` keys
+    (budgets, reporting) and ``hydra.*``: such a run goes on with its own saved config (:func:`resumed_config`)
+    instead of checking a repeated one."""
+    return all(_is_hydra_key(key) or _mutable_prefix(key) for key in map(override_key, overrides))
+
+
+def resumed_config(
+    saved: Mapping[str, Any], current: Mapping[str, Any], overrides: list[str] | tuple[str, ...]
+) -> dict[str, Any]:
+    """The config of a bare resume (:func:`is_bare_resume`): the run's saved config (under today's names,
+    :func:`upgrade_saved_config`), with each :data:`RESUME_MUTABLE` key that the command names (a whole group such
+    as ``logger`` when an override touches it) taken from the command's composed config ``current``."""
+    import copy
+
+    out = copy.deepcopy(upgrade_saved_config(saved))
+    for key in map(override_key, overrides):
+        prefix = None if _is_hydra_key(key) else _mutable_prefix(key)
+        if prefix is None:
+            continue
+        *parents, leaf = prefix.split(".")
+        src, dst = current, out
+        for part in parents:
+            src, dst = src[part], dst.setdefault(part, {})
+        if leaf in src:
+            dst[leaf] = copy.deepcopy(src[leaf])
+        else:  # ``~key``: the command removed it
+            dst.pop(leaf, None)
+    return out
+
+
+def load_resume_checkpoint(run_dir: str | Path) -> dict[str, Any]:
+    """``<run_dir>/last.pt`` with its config under today's names; ValueError (one line) if the directory or its
+    checkpoint is missing or unreadable."""
     from ..checkpoint import LAST, load_checkpoint
 
     run_dir = Path(run_dir)
@@ -410,6 +459,14 @@ def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, A
         raise ValueError(f"resume={run_dir}: no checkpoint {run_dir / LAST}")
     ckpt = load_checkpoint(run_dir / LAST)
     ckpt["config"] = upgrade_saved_config(ckpt["config"])
+    return ckpt
+
+
+def check_resume(run_dir: str | Path, current: Mapping[str, Any]) -> dict[str, Any]:
+    """Load ``<run_dir>/last.pt`` and check the config; returns the checkpoint. ValueError (one line) if the
+    directory or its checkpoint is missing or unreadable, or its config differs (other than budgets and
+    reporting)."""
+    ckpt = load_resume_checkpoint(run_dir)
     diffs = config_differences(ckpt["config"], current)
     if diffs:
         key = diffs[0]
