@@ -31,7 +31,7 @@ def test_seeds_are_grouped_and_averaged(tmp_path):
     a = [r for r in rows if r["variant"] == "a" and r["x"] == "frames"]
     assert [float(r["value"]) for r in a] == [0, 100, 200, 300]
     assert np.allclose([float(r["mean"]) for r in a], [0.0, 0.3, 0.6, 0.8])
-    assert np.allclose([float(r["std"]) for r in a], [0.0, 0.1, 0.2, 0.2])
+    assert np.allclose([float(r["std"]) for r in a], np.array([0.0, 0.1, 0.2, 0.2]) * np.sqrt(2))  # sd with n - 1 over the 2 seeds
     b = [r for r in rows if r["variant"] == "b" and r["x"] == "wall_s"]
     assert all(float(r["mean"]) == -1.0 and r["seeds"] == "1" for r in b)
 
@@ -41,7 +41,7 @@ def test_final_table(tmp_path, capsys):
     write_run(tmp_path / "cell=a" / "seed=1", [0.0, 0.4, 0.8, 1.0])
     main([f"run={tmp_path}"])
     out = capsys.readouterr().out
-    assert "| a | 2 | +0.800 +- 0.200 | +0.60 +1.00 | 300 | 6 |" in out
+    assert "| a | 2 | +0.800 +- 0.283 | +0.60 +1.00 | 300 | 6 |" in out
     assert (tmp_path / "plots" / "final.csv").exists()
 
 

@@ -3,10 +3,11 @@
 Finds every ``metrics.csv`` under ``run``; runs whose paths differ only in their ``seed=...`` folder are seeds of
 one variant. Any column can be drawn (``metric=train/kill_rate``, ``metric=eval/greedy_reward_mean``, ...): the
 rows where it is empty (NaN; e.g. the training columns of an evaluation row, or ``eval/...`` of a training row)
-are skipped. For each variant the curve is the mean over seeds (bold line) with the standard deviation as a shaded
-band, against frames and against wall time, each seed interpolated onto a common grid up to the shortest seed's
-end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the plot was drawn from) into ``out``, and
-prints (and writes as ``final.csv``) a table of each variant's last logged value: mean and std over seeds.
+are skipped. For each variant the curve is the mean over seeds (bold line) with the standard deviation (n - 1, the
+convention of docs/results.md) as a shaded band, against frames and against wall time, each seed interpolated onto
+a common grid up to the shortest seed's end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the
+plot was drawn from) into ``out``, and prints (and writes as ``final.csv``) a table of each variant's last logged
+value: mean and standard deviation (n - 1) over seeds.
 """
 
 from __future__ import annotations
@@ -49,6 +50,12 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
+def sample_sd(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The standard deviation over seeds with n - 1 (0 for a single seed), the convention of docs/results.md."""
+    x = np.asarray(x, dtype=float)
+    return x.std(axis, ddof=1) if x.shape[axis] > 1 else np.zeros_like(x.mean(axis))
+
+
 def _smooth(y: np.ndarray, w: int) -> np.ndarray:
     if w <= 1 or len(y) < w:
         return y
@@ -74,7 +81,7 @@ def aggregate(files: list[Path], metric: str, x: str, points: int, smooth: int):
     start = max(c[0][0] for c in curves)
     grid = np.linspace(start, end, points)
     ys = np.stack([np.interp(grid, cx, cy) for cx, cy in curves])
-    return grid, ys.mean(0), ys.std(0), len(curves)
+    return grid, ys.mean(0), sample_sd(ys), len(curves)
 
 
 def final_table(root: Path, metric: str = "train/reward_mean") -> list[dict]:
@@ -96,7 +103,7 @@ def final_table(root: Path, metric: str = "train/reward_mean") -> list[dict]:
                     "variant": label,
                     "seeds": len(finals),
                     "mean": float(np.mean(finals)),
-                    "std": float(np.std(finals)),
+                    "std": float(sample_sd(np.array(finals))),
                     "per_seed": " ".join(f"{v:+.2f}" for v in finals),
                     "frames": float(np.mean(frames)),
                     "wall_s": float(np.mean(walls)),
