@@ -31,7 +31,8 @@ def test_seeds_are_grouped_and_averaged(tmp_path):
     a = [r for r in rows if r["variant"] == "a" and r["x"] == "frames"]
     assert [float(r["value"]) for r in a] == [0, 100, 200, 300]
     assert np.allclose([float(r["mean"]) for r in a], [0.0, 0.3, 0.6, 0.8])
-    assert np.allclose([float(r["std"]) for r in a], np.array([0.0, 0.1, 0.2, 0.2]) * np.sqrt(2))  # sd with n - 1 over the 2 seeds
+    sd_n_minus_1 = np.array([0.0, 0.1, 0.2, 0.2]) * np.sqrt(2)  # the spread of the 2 seeds, with n - 1
+    assert np.allclose([float(r["std"]) for r in a], sd_n_minus_1)
     b = [r for r in rows if r["variant"] == "b" and r["x"] == "wall_s"]
     assert all(float(r["mean"]) == -1.0 and r["seeds"] == "1" for r in b)
 
