@@ -71,3 +71,19 @@ def test_any_column_with_empty_cells_is_plotted(tmp_path, capsys):
     assert "| run | 1 | -0.600 +- 0.000 |" in capsys.readouterr().out  # the last logged training value
     with pytest.raises(SystemExit, match="2 or more logged values of 'eval/sample_reward_mean'"):
         main([f"run={tmp_path}", "metric=eval/sample_reward_mean"])
+
+
+def test_one_eval_row_per_run_still_gives_the_table_over_seeds(tmp_path, capsys):
+    """The end-of-run evaluation is one row per run: no curve, but its mean +- sd over seeds (n - 1) is printed."""
+    for seed, reward in ((0, 0.5), (1, 0.7), (2, 0.9)):
+        d = tmp_path / "cell=a" / f"seed={seed}"
+        d.mkdir(parents=True)
+        with open(d / "metrics.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["frames", "wall_s", "train/reward_mean", "eval/sample_reward_mean"])
+            w.writerows([[100, 1, 0.1, ""], [200, 2, 0.2, ""], [200, 3, "", reward]])
+    main([f"run={tmp_path}", "metric=eval/sample_reward_mean"])
+    captured = capsys.readouterr()
+    assert "| a | 3 | +0.700 +- 0.200 | +0.50 +0.70 +0.90 | 200 | 3 |" in captured.out
+    assert "no curve drawn" in captured.err
+    assert (tmp_path / "plots" / "final.csv").exists() and not (tmp_path / "plots" / "curves.png").exists()

@@ -7,7 +7,8 @@ are skipped. For each variant the curve is the mean over seeds (bold line) with 
 convention of docs/results.md) as a shaded band, against frames and against wall time, each seed interpolated onto
 a common grid up to the shortest seed's end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the
 plot was drawn from) into ``out``, and prints (and writes as ``final.csv``) a table of each variant's last logged
-value: mean and standard deviation (n - 1) over seeds.
+value: mean and standard deviation (n - 1) over seeds. A column with one value per run (the end-of-run evaluation,
+``metric=eval/sample_reward_mean``) has no curve to draw; the table is still printed and written.
 """
 
 from __future__ import annotations
@@ -203,11 +204,16 @@ def main(argv: list[str] | None = None) -> None:
     if not root.is_dir():
         sys.exit(f"plot: run: {root} is not a directory")
     out = Path(o["out"]) if o["out"] else root / "plots"
+    table = final_table(root, o["metric"])
     try:
         png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"])
     except ValueError as e:
-        sys.exit(f"plot: {e}")
-    table = final_table(root, o["metric"])
+        if not table:
+            sys.exit(f"plot: {e}")
+        # one value per run (e.g. the end-of-run eval/ row): no curve, but the table over seeds still stands
+        print(f"plot: no curve drawn ({e}); the last values only", file=sys.stderr)
+        png = csv_path = None
+    out.mkdir(parents=True, exist_ok=True)
     with open(out / "final.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(table[0]))
         w.writeheader()
@@ -219,7 +225,10 @@ def main(argv: list[str] | None = None) -> None:
             f"| {r['variant']} | {r['seeds']} | {r['mean']:+.3f} +- {r['std']:.3f} | {r['per_seed']} "
             f"| {r['frames']:,.0f} | {r['wall_s']:.0f} |"
         )
-    print(f"plot: {png} (data: {csv_path}, final values: {out / 'final.csv'})")
+    if png is None:
+        print(f"plot: final values: {out / 'final.csv'}")
+    else:
+        print(f"plot: {png} (data: {csv_path}, final values: {out / 'final.csv'})")
 
 
 if __name__ == "__main__":
