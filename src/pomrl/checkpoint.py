@@ -30,6 +30,7 @@ FORMAT = "pomrl-a3c"
 VERSION = 1
 LAST = "last.pt"
 FINAL = "final.pt"
+BEST = "best.pt"  # the periodic evaluation's best weights (``eval_select``), a kind "model" checkpoint
 #: the checkpoint kinds and the keys each must hold
 KINDS = {"train": ("model", "optimizer", "counters", "config"), "model": ("model", "counters", "config")}
 

@@ -1,4 +1,5 @@
-"""Ship a trained policy: ``python -m pomrl.ship RUN_DIR NAME [--out models] [--force]`` (``make ship``).
+"""Ship a trained policy: ``python -m pomrl.ship RUN_DIR NAME [--checkpoint best.pt] [--out models] [--force]``
+(``make ship``).
 
 Writes ``<out>/<NAME>.pt``, a small checkpoint of kind ``model`` (the network's weights, the resolved train config
 and the run's counters; no optimiser state, no RNG: :mod:`pomrl.checkpoint`), loadable by
@@ -9,9 +10,11 @@ updates and wall time, the command that trained it (``config.yaml``'s header lin
 suicides, mean length, seed, and the ``pomrl.evaluate`` command that reproduces it on the shipped file) and the
 resolved config.
 
-The weights are the run's ``final.pt`` (else ``last.pt``). The evaluation is the run's own end-of-run evaluation
-(``eval.json``) when it is of those weights (same frame count); otherwise (an older run, ``eval_games=0``, a run
-stopped by SIGKILL) it is played here with the run's evaluation settings (200 games by default, both modes).
+The weights are the run's ``final.pt`` (else ``last.pt``), or the file named by ``--checkpoint`` (``best.pt``: the
+weights that ``eval_select`` chose). The evaluation is the run's own end-of-run evaluation (``eval.json``; for
+``best.pt`` its ``best.test``) when it is of those weights (same frame count); otherwise (an older run,
+``eval_games=0``, a run stopped by SIGKILL) it is played here with the run's evaluation settings (200 games by
+default, both modes).
 The names of the shipped agents are ``pi_a3c_static``, ``pi_a3c_simple``, ``a3c_static`` and ``a3c_simple``.
 """
 
@@ -99,21 +102,37 @@ def last_training_row(run_dir: Path) -> dict[str, float] | None:
     return {k: float(v[i]) for k, v in m.items() if math.isfinite(v[i])}
 
 
-def run_eval_entry(run_dir: Path, frames: int) -> dict[str, Any] | None:
-    """The run's end-of-run evaluation (``eval.json``) if it is of the checkpoint with ``frames`` frames."""
+def run_eval_entry(run_dir: Path, frames: int, checkpoint: str = "final.pt") -> dict[str, Any] | None:
+    """The run's end-of-run evaluation (``eval.json``) if it is of the checkpoint with ``frames`` frames; for
+    ``best.pt``, the test evaluation of the choice (``eval.json``'s ``best.test``)."""
+    from .checkpoint import BEST
+
     try:
         entry = json.loads((run_dir / "eval.json").read_text())
     except (OSError, ValueError):
         return None
-    if not isinstance(entry, dict) or not entry.get("final") or entry.get("frames") != frames:
+    if not isinstance(entry, dict):
         return None
-    return {k: v for k, v in entry.items() if k != "history"}
+    if checkpoint == BEST:
+        best = entry.get("best")
+        ok = isinstance(best, dict) and isinstance(best.get("test"), dict) and best.get("frames") == frames
+        return {**best["test"], **{k: best[k] for k in ("frames", "episodes", "updates", "wall_s")}} if ok else None
+    if not entry.get("final") or entry.get("frames") != frames:
+        return None
+    return {k: v for k, v in entry.items() if k not in ("history", "best")}
 
 
-def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool = False, log=print) -> Path:
-    """Write ``<out>/<name>.pt`` and ``<out>/<name>.json`` from the run ``run_dir`` (see the module docstring);
-    returns the card's path. ValueError (one line) for a bad name, a missing run or checkpoint, or an existing
-    file without ``force``."""
+def ship(
+    run_dir: str | Path,
+    name: str,
+    out: str | Path = "models",
+    force: bool = False,
+    log=print,
+    checkpoint: str | None = None,
+) -> Path:
+    """Write ``<out>/<name>.pt`` and ``<out>/<name>.json`` from the run ``run_dir`` (its ``checkpoint`` file, or
+    :func:`pomrl.checkpoint.find_checkpoint`'s; see the module docstring); returns the card's path. ValueError
+    (one line) for a bad name, a missing run or checkpoint, or an existing file without ``force``."""
     from .a3c.checkpoint_agent import eval_command
     from .a3c.runner import run_evaluation
     from .checkpoint import KINDS, find_checkpoint, load_checkpoint, save_checkpoint
@@ -123,7 +142,7 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
         raise ValueError(f"name {name!r}: use letters, digits, '_', '-' or '.' (shipped agents: {SHIPPED_NAMES})")
     if not run_dir.is_dir():
         raise ValueError(f"run {run_dir}: no such run directory")
-    src = find_checkpoint(run_dir)
+    src = find_checkpoint(run_dir / checkpoint if checkpoint else run_dir)
     data = load_checkpoint(src, kinds=tuple(KINDS))  # a training run's checkpoint, or a distilled student
     pt, card_path = out / f"{name}.pt", out / f"{name}.json"
     if not force and (pt.exists() or card_path.exists()):
@@ -133,12 +152,12 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
     out.mkdir(parents=True, exist_ok=True)
     save_checkpoint(pt, {"kind": "model", "model": data["model"], "config": cfg, "counters": counters})
 
-    entry = run_eval_entry(run_dir, frames)
+    entry = run_eval_entry(run_dir, frames, src.name)
     evaluated_here = entry is None
     if entry is None:
         ecfg = dict(cfg, eval_games=int(cfg.get("eval_games") or 200), eval_modes=["greedy", "sample"])
         log(f"pomrl.ship: {run_dir} has no evaluation of {src.name}; playing {ecfg['eval_games']} games per mode")
-        entry = run_evaluation(ecfg, data["model"], lambda: False, run_dir)
+        entry = run_evaluation(ecfg, data["model"], lambda: False, run_dir, checkpoint=src.name)
     for mode in entry["modes"]:  # the command that reproduces the numbers on the shipped file
         e = entry[mode]
         e["command"] = eval_command(str(pt), entry["opp"], entry["games"], entry["seed"], **_modes(entry), mode=mode)
@@ -165,7 +184,9 @@ def ship(run_dir: str | Path, name: str, out: str | Path = "models", force: bool
         "metrics_last_row": last_training_row(run_dir),
         "config": cfg,
         "shipped_at": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "ship_command": shlex.join(["python", "-m", "pomrl.ship", str(run_dir), name]),
+        "ship_command": shlex.join(
+            ["python", "-m", "pomrl.ship", str(run_dir), name, *(["--checkpoint", checkpoint] if checkpoint else [])]
+        ),
     }
     card_path.write_text(json.dumps(card, indent=1) + "\n")
     return card_path
@@ -182,11 +203,12 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m pomrl.ship", description=__doc__.splitlines()[0])
     p.add_argument("run_dir", help="the training run directory (its final.pt, else last.pt)")
     p.add_argument("name", help=f"the agent's name (shipped agents: {', '.join(SHIPPED_NAMES)})")
+    p.add_argument("--checkpoint", default=None, help="the run's checkpoint file to ship, e.g. best.pt (eval_select)")
     p.add_argument("--out", default="models", help="output directory (default: models)")
     p.add_argument("--force", action="store_true", help="replace an existing <out>/<name>.pt / .json")
     args = p.parse_args(argv)
     try:
-        card_path = ship(args.run_dir, args.name, args.out, args.force)
+        card_path = ship(args.run_dir, args.name, args.out, args.force, checkpoint=args.checkpoint)
     except ValueError as e:
         print(f"pomrl.ship: error: {' '.join(str(e).split())}", file=sys.stderr)
         sys.exit(2)

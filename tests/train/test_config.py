@@ -48,6 +48,12 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
         (["algo.critic_warmup_frames=-1"], "algo.critic_warmup_frames must be >= 0, got -1"),
         (["algo.critic_warmup_frames=0.5"], "algo.critic_warmup_frames must be an integer, got 0.5"),
+        (["eval_select=best", "eval_every_s=60"], "eval_select must be none | greedy | sample, got 'best'"),
+        (["eval_select=greedy"], "eval_select=greedy chooses among the periodic evaluations: needs eval_every_s > 0"),
+        (["eval_select=greedy", "eval_every_s=60", "eval_games=0"], "needs eval_every_s > 0 and eval_games > 0"),
+        (["eval_select=greedy", "eval_every_s=60", "eval_modes=[sample]"], "eval_select=greedy is not one of eval_"),
+        (["eval_select=sample", "eval_every_s=60", "eval_select_seed=0"], "eval_select_seed=0 is eval_seed"),
+        (["eval_select=sample", "eval_every_s=60", "eval_select_seed=-1"], "eval_select_seed must be >= 0"),
     ],
 )
 def test_bad_values_raise_one_line_value_errors(overrides, message):

@@ -250,3 +250,60 @@ def test_periodic_evaluations_keep_the_run_going_and_join_the_history(tmp_path):
     assert rows.sum() == len(hist) and training_rows(m)[~rows].all()
     assert m["frames"][rows].tolist() == [h["frames"] for h in hist]
     assert res.eval_lines[-1].startswith("eval: W/L/T = ") and res.evaluation["frames"] == res.frames
+
+
+def test_eval_select_keeps_the_best_validation_weights_and_tests_them_on_unseen_boards(tmp_path):
+    """``eval_select=greedy``: the periodic evaluations (and one of the final weights) play the validation seed;
+    ``best.pt`` holds the first of the best-scoring ones, its test evaluation plays ``eval_seed``'s boards and
+    is what those weights score there; ``pomrl.ship --checkpoint best.pt`` ships them with that evaluation."""
+    from pomrl.a3c.runner import run_evaluation, run_training
+    from pomrl.ship import ship
+
+    cfg = compose_cfg(
+        *TINY, "workers=1", "k=0", "total_frames=0", "time_limit_s=15", "eval_every_s=2", "eval_games=3",
+        "eval_select=greedy", "eval_select_seed=7", "eval_seed=3",
+    )  # fmt: skip
+    res = run_training(cfg, tmp_path, stream=open(os.devnull, "w"))
+    assert res.status == "finished", res.error
+    ev = json.loads((tmp_path / "eval.json").read_text())
+    select = [h for h in ev["history"] if h["split"] == "select"]
+    tests = [h for h in ev["history"] if h["split"] == "test"]
+    assert len(select) >= 2 and all(h["seed"] == 7 and not h["final"] for h in select)
+    assert len(tests) == 1 and tests[0]["final"] and tests[0]["seed"] == 3 and ev["final"] and ev["seed"] == 3
+    assert select[-1]["frames"] == tests[0]["frames"] == res.frames  # the final weights were a candidate too
+    scores = [h["greedy"]["mean_reward"] for h in select]
+    chosen = select[scores.index(max(scores))]  # the first of the best
+    best = ev["best"]
+    assert best["frames"] == chosen["frames"] and best["select"] == {
+        "mode": "greedy", "seed": 7, "games": 3, "mean_reward": max(scores)
+    }  # fmt: skip
+    ck = load_checkpoint(tmp_path / "best.pt", kinds=("model",))
+    assert ck["counters"]["frames"] == best["frames"]
+    test = best["test"]
+    assert test["seed"] == 3 and test["split"] == "test" and test["checkpoint"] == "best.pt" and not test["final"]
+    assert f"ckpt={tmp_path / 'best.pt'} " in test["greedy"]["command"]
+    again = run_evaluation(cfg, ck["model"], lambda: False, None)  # best.pt's weights on the test boards
+    for mode in ("greedy", "sample"):
+        assert {k: again[mode][k] for k in ("W", "L", "T")} == {k: test[mode][k] for k in ("W", "L", "T")}
+    assert res.eval_lines[0].startswith("eval best.pt (greedy, frame ") and res.eval_lines[-1].startswith("eval: ")
+    card_path = ship(tmp_path, "chosen", tmp_path / "models", log=lambda _: None, checkpoint="best.pt")
+    card = json.loads(card_path.read_text())
+    assert card["source"]["checkpoint"] == "best.pt" and card["frames"] == best["frames"]
+    assert card["eval"]["played_by"] == "the training run (eval.json)"
+    assert card["eval"]["greedy"]["W"] == test["greedy"]["W"]
+    assert card["ship_command"].endswith("chosen --checkpoint best.pt")
+
+
+def test_a_resumed_run_continues_the_choice_only_when_its_score_compares(tmp_path):
+    from pomrl.a3c.runner import _read_eval_best
+
+    cfg = {"eval_select": "greedy", "eval_select_seed": 1, "eval_games": 200}
+    best = {"frames": 10, "select": {"mode": "greedy", "seed": 1, "games": 200, "mean_reward": 0.5}, "test": {}}
+    (tmp_path / "eval.json").write_text(json.dumps({"history": [], "best": best}))
+    assert _read_eval_best(tmp_path, cfg) is None  # no best.pt: nothing to continue
+    (tmp_path / "best.pt").write_bytes(b"")
+    assert _read_eval_best(tmp_path, cfg) == {k: v for k, v in best.items() if k != "test"}
+    for change in ({"eval_select": "sample"}, {"eval_select_seed": 2}, {"eval_games": 100}):
+        assert _read_eval_best(tmp_path, {**cfg, **change}) is None  # another score: the choice starts again
+    (tmp_path / "eval.json").write_text("{not json")
+    assert _read_eval_best(tmp_path, cfg) is None

@@ -27,6 +27,8 @@ RESUME_MUTABLE = {
     "eval_seed",
     "eval_modes",
     "eval_action_filter",
+    "eval_select",
+    "eval_select_seed",
     "allow_oversubscribe",
     "algo.reuse_acting_graph",
 }
@@ -247,6 +249,29 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
         raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     if action_filter == "learned" and not cfg.get("model", {}).get("safety_net", False):
         raise ValueError("eval_action_filter=learned needs model.safety_net=true (and algo.safety_net_coeff > 0)")
+    _check_select(cfg)
+
+
+def _check_select(cfg: Mapping[str, Any]) -> None:
+    """``eval_select`` none | a mode of ``eval_modes``, and then periodic evaluations to choose from
+    (``eval_every_s`` > 0, ``eval_games`` > 0) on boards of their own (``eval_select_seed`` >= 0, not
+    ``eval_seed``)."""
+    select = cfg.get("eval_select") or "none"
+    if select == "none":
+        return
+    if select not in ("greedy", "sample"):
+        raise ValueError(f"eval_select must be none | greedy | sample, got {select!r}")
+    if select not in cfg["eval_modes"]:
+        raise ValueError(f"eval_select={select} is not one of eval_modes {list(cfg['eval_modes'])}")
+    if not cfg["eval_games"] or not cfg["eval_every_s"]:
+        raise ValueError(
+            f"eval_select={select} chooses among the periodic evaluations: needs eval_every_s > 0 and eval_games > 0"
+        )
+    if _int(cfg, "eval_select_seed", 0, "") == cfg["eval_seed"]:
+        raise ValueError(
+            f"eval_select_seed={cfg['eval_select_seed']} is eval_seed: the boards that choose best.pt must not be "
+            "the ones that report it"
+        )
 
 
 def _check_model(model: Mapping[str, Any]) -> None:

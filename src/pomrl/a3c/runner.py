@@ -18,6 +18,14 @@ evaluation boards are unseen). Each evaluation appends an ``eval/...`` row to ``
 ``eval.json`` (the latest at the top level, every one under ``history``); the end-of-run evaluation is of the
 weights in ``final.pt`` and its ``command`` (``python -m pomrl.evaluate agent=checkpoint ckpt=RUN_DIR ...``)
 gives the same numbers.
+
+Checkpoint selection (``eval_select`` = greedy | sample): the periodic evaluations, and one more of the final
+weights at the end, play the validation boards of ``eval_select_seed`` instead (``split: select`` in eval.json;
+their metrics rows are of those boards); whenever one beats the best mean reward so far in the ``eval_select``
+mode, its weights (cloned before it played) are written to ``best.pt`` (a kind ``model`` checkpoint). The end of
+the run then evaluates ``final.pt`` on ``eval_seed`` as always and ``best.pt`` on the same boards, which never
+took part in the choice; eval.json's ``best`` holds when it was taken, its validation score and that test
+evaluation (with the ``pomrl.evaluate`` command on ``best.pt``). A resumed run continues the choice.
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..checkpoint import FINAL, LAST, save_checkpoint
+from ..checkpoint import BEST, FINAL, LAST, load_checkpoint, save_checkpoint
 from ..models import make_actor_critic
 from .demo_replay import make_demo_replay
 from .factories import make_demonstrator, make_worker_env
@@ -245,8 +253,8 @@ def _make_pool(
     cfg: dict[str, Any], start: dict[str, Any], segment: int, env_factory: Callable, demo_factory: Callable
 ) -> _Pool:
     """The shared counters (from ``start``), message queue, optional update lock, demonstration replay and one
-    :class:`WorkerSpec` per worker (seeds of ``segment``, :func:`worker_seeds`); refuses an ``eval_seed`` that is
-    one of the workers' stream seeds (the evaluation boards must be unseen)."""
+    :class:`WorkerSpec` per worker (seeds of ``segment``, :func:`worker_seeds`); refuses an ``eval_seed`` (or
+    ``eval_select_seed``) that is one of the workers' stream seeds (the evaluation boards must be unseen)."""
     workers, k = int(cfg["workers"]), int(cfg["k"])
     ctx = mp_context(cfg.get("start_method", "spawn"))
     counters = make_counters(
@@ -268,9 +276,13 @@ def _make_pool(
         )
         for r in range(workers)
     ]
-    eval_seed = int(cfg.get("eval_seed") or 0)
-    if int(cfg.get("eval_games") or 0) and any(int(s) == eval_seed for w in seeds for s in worker_stream_seeds(w)):
-        raise ValueError(f"eval_seed={eval_seed} is one of this segment's worker stream seeds; pick another")
+    eval_seeds = {"eval_seed": int(cfg.get("eval_seed") or 0)}
+    if (cfg.get("eval_select") or "none") != "none":
+        eval_seeds["eval_select_seed"] = int(cfg["eval_select_seed"])
+    streams = {int(s) for w in seeds for s in worker_stream_seeds(w)}
+    for key, eval_seed in eval_seeds.items():
+        if int(cfg.get("eval_games") or 0) and eval_seed in streams:
+            raise ValueError(f"{key}={eval_seed} is one of this segment's worker stream seeds; pick another")
     return _Pool(ctx, specs, counters, msgs, lock)
 
 
@@ -358,6 +370,8 @@ class _Run:
         self.eval_games = int(cfg.get("eval_games") or 0)
         self.start_frames = int(start["frames"])
         self.history = _read_eval_history(run_dir / EVAL_FILE)  # a resumed run's earlier evaluations
+        self.select = str(cfg.get("eval_select") or "none")  # the mode whose validation score picks best.pt
+        self.best = _read_eval_best(run_dir, cfg) if self.select != "none" else None  # a resumed run's choice so far
         self.status = "finished"
         self.error: str | None = None
         self.ready = 0  # workers that reported ready
@@ -405,7 +419,8 @@ class _Run:
                 save_checkpoint(self.run_dir / LAST, self.payload())
                 next_ckpt = now + ckpt_every
             if self.eval_games and eval_every > 0 and now >= next_eval:
-                entry = self.evaluate_now(lambda: signals.count > 0, final=False)  # the workers keep running
+                split = "test" if self.select == "none" else "select"
+                entry = self.evaluate_now(lambda: signals.count > 0, final=False, split=split)  # workers keep running
                 if entry is not None:
                     print(f"[{entry['wall_s']:.0f}s] {eval_summary_line(entry)}", file=self.stream, flush=True)
                 next_eval = time.monotonic() + eval_every
@@ -444,7 +459,7 @@ class _Run:
         if self.status != "failed":
             save_checkpoint(run_dir / FINAL, self.payload())
             if self.eval_games:
-                evaluation, eval_lines = _final_evaluation(self.evaluate_now, stream)
+                evaluation, eval_lines = _final_evaluation(self.evaluate_final, stream)
         self.sinks.csv.close()
         if self.sinks.tb is not None:
             self.sinks.tb.experiment.flush()
@@ -566,8 +581,10 @@ class _Run:
                 if key != "frames" and not (isinstance(v, float) and math.isnan(v)):
                     self.sinks.tb.log_scalar(key, v, step=int(row["frames"]))
 
-    def evaluate_now(self, stop: Callable[[], bool], final: bool) -> dict[str, Any] | None:
-        """Evaluate the current weights (see the module docstring); write the eval row and eval.json."""
+    def evaluate_now(self, stop: Callable[[], bool], final: bool, split: str = "test") -> dict[str, Any] | None:
+        """Evaluate the current weights (see the module docstring) on the test boards (``eval_seed``) or, with
+        ``split="select"``, on the validation boards (``eval_select_seed``) as a candidate for ``best.pt``; write
+        the eval row and eval.json."""
         counters = self.counters
         at = {
             "frames": counters.frames.value,
@@ -576,28 +593,73 @@ class _Run:
             "wall_s": round(self.wall(), 3),
         }
         weights = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
-        entry = run_evaluation(self.cfg, weights, stop, self.run_dir if final else None)
+        seed = int(self.cfg["eval_select_seed"]) if split == "select" else None
+        entry = run_evaluation(self.cfg, weights, stop, self.run_dir if final else None, seed=seed)
         if entry is None:
             return None
         entry = {**at, **entry}
         self.history.append(entry)
-        _write_json(self.run_dir / EVAL_FILE, {**entry, "history": self.history})
+        if split == "select":
+            self.consider_best(entry, weights)
+        self.write_eval_json(entry)
         row = self.sinks.metrics.eval_row(at, {m: entry[m] for m in entry["modes"]})
         self.sinks.csv.write(row)
         self.log_tb(row)
         return entry
 
+    def consider_best(self, entry: dict[str, Any], weights: dict[str, torch.Tensor]) -> None:
+        """Keep ``weights`` as ``best.pt`` when the validation ``entry`` beats the best score so far (ties keep the
+        earlier weights)."""
+        score = float(entry[self.select]["mean_reward"])
+        if self.best is not None and score <= self.best["select"]["mean_reward"]:
+            return
+        at = {k: entry[k] for k in ("frames", "episodes", "updates", "wall_s")}
+        save_checkpoint(self.run_dir / BEST, {"kind": "model", "model": weights, "config": self.cfg, "counters": at})
+        select = {"mode": self.select, "seed": entry["seed"], "games": entry["games"], "mean_reward": score}
+        self.best = {"checkpoint": BEST, **at, "select": select}
+
+    def write_eval_json(self, entry: dict[str, Any]) -> None:
+        """eval.json: the latest evaluation at the top level, every one under ``history``, the choice of
+        ``best.pt`` (if any) under ``best``."""
+        best = {"best": self.best} if self.best is not None else {}
+        _write_json(self.run_dir / EVAL_FILE, {**entry, "history": self.history, **best})
+
+    def evaluate_final(self, stop: Callable[[], bool]) -> dict[str, Any] | None:
+        """The end-of-run evaluation: ``final.pt`` on the test boards; with ``eval_select``, first the final
+        weights on the validation boards (the last candidate), and after, ``best.pt`` on the test boards (into
+        eval.json's ``best.test``). Returns the final weights' entry with ``best`` added; None when stopped."""
+        if self.select != "none" and self.evaluate_now(stop, final=False, split="select") is None:
+            return None
+        entry = self.evaluate_now(stop, final=True)
+        if entry is None or self.best is None:
+            return entry
+        weights = load_checkpoint(self.run_dir / BEST, kinds=("model",))["model"]
+        test = run_evaluation(self.cfg, weights, stop, self.run_dir, checkpoint=BEST)
+        if test is None:
+            return entry
+        self.best = {**self.best, "test": test}
+        self.write_eval_json(entry)
+        return {**entry, "best": self.best}
+
 
 def run_evaluation(
-    cfg: dict[str, Any], weights: dict[str, torch.Tensor], stop: Callable[[], bool], run_dir: Path | None
+    cfg: dict[str, Any],
+    weights: dict[str, torch.Tensor],
+    stop: Callable[[], bool],
+    run_dir: Path | None,
+    seed: int | None = None,
+    checkpoint: str = FINAL,
 ) -> dict[str, Any] | None:
     """One evaluation of ``weights`` under the run config ``cfg`` (its ``eval_*`` keys, opponent and env mode):
     the protocol fields and ``{mode: summary}`` per mode (each with ``command``, the ``pomrl.evaluate`` call that
-    plays the same games on ``run_dir``'s checkpoint; None for a periodic evaluation, whose weights are not
-    kept). None when ``stop()`` interrupted it."""
+    plays the same games on ``run_dir``'s ``checkpoint``; None for a periodic evaluation, whose weights are not
+    kept). ``seed``: the games' seed; None is ``eval_seed`` (``split`` test), another is ``split`` select (the
+    validation boards of ``eval_select``). None when ``stop()`` interrupted it."""
     from .checkpoint_agent import eval_command, evaluate_weights
 
-    games, seed, modes = int(cfg["eval_games"]), int(cfg.get("eval_seed") or 0), list(cfg["eval_modes"])
+    split = "test" if seed is None else "select"
+    seed = int(cfg.get("eval_seed") or 0) if seed is None else int(seed)
+    games, modes = int(cfg["eval_games"]), list(cfg["eval_modes"])
     opp, env = cfg["opp"]["name"], cfg["env"]
     sm, tm = env.get("start_mode", "random_corners"), env.get("tie_mode", "paper")
     action_filter = cfg.get("eval_action_filter")  # None: the policy acts with the model's own filter
@@ -606,15 +668,16 @@ def run_evaluation(
     results = evaluate_weights(weights, model_cfg, opp, games, seed, sm, tm, modes, stop)
     if results is None:
         return None
+    ckpt = None if run_dir is None else str(run_dir) if checkpoint == FINAL else str(run_dir / checkpoint)
     for mode, summary in results.items():
-        cmd = eval_command(str(run_dir), opp, games, seed, sm, tm, mode, action_filter) if run_dir else None
-        summary["command"] = cmd
+        summary["command"] = eval_command(ckpt, opp, games, seed, sm, tm, mode, action_filter) if ckpt else None
     return {
-        "final": run_dir is not None,
-        "checkpoint": FINAL if run_dir is not None else None,
+        "final": run_dir is not None and checkpoint == FINAL,
+        "checkpoint": checkpoint if run_dir is not None else None,
         "opp": opp,
         "games": games,
         "seed": seed,
+        "split": split,
         "start_mode": sm,
         "tie_mode": tm,
         "modes": modes,
@@ -634,27 +697,49 @@ def eval_summary_line(entry: dict[str, Any]) -> str:
 
 
 def eval_lines_of(entry: dict[str, Any]) -> list[str]:
-    """The end-of-run report: the other modes first (``eval (sample): ...``), then the contract line ``eval: W/L/T =
-    ...`` of the first of ``eval_modes`` (greedy by default; the recipe lists sample first, docs/training.md)."""
+    """The end-of-run report: with ``eval_select``, ``best.pt``'s test evaluation first (``eval best.pt (greedy,
+    frame N): ...``), then the other modes (``eval (sample): ...``), then the contract line ``eval: W/L/T = ...``
+    of the first of ``eval_modes`` (greedy by default; the recipe lists sample first, docs/training.md)."""
     from ..agents.arena import last_line
 
     primary, *others = entry["modes"]
-    return [last_line(entry[m], f"eval ({m})") for m in others] + [last_line(entry[primary], "eval")]
+    best = entry.get("best") or {}
+    test = best.get("test")
+    at = f"frame {best.get('frames', 0):,}"
+    lines = [last_line(test[m], f"eval best.pt ({m}, {at})") for m in test["modes"]] if test else []
+    return lines + [last_line(entry[m], f"eval ({m})") for m in others] + [last_line(entry[primary], "eval")]
 
 
-def _final_evaluation(evaluate_now, stream) -> tuple[dict[str, Any] | None, list[str] | None]:
-    """The end-of-run evaluation with SIGINT / SIGTERM caught: a signal skips it (one line says so)."""
+def _final_evaluation(evaluate_final, stream) -> tuple[dict[str, Any] | None, list[str] | None]:
+    """The end-of-run evaluation (``evaluate_final(stop)``) with SIGINT / SIGTERM caught: a signal skips it (one
+    line says so)."""
     signals = _Signals()
     signals.install()
     print("pomrl.train: evaluating the final weights (Ctrl-C skips it)", file=stream, flush=True)
     try:
-        entry = evaluate_now(lambda: signals.count > 0, final=True)
+        entry = evaluate_final(lambda: signals.count > 0)
     finally:
         signals.restore()
     if entry is None:
         print("pomrl.train: evaluation skipped (signal)", file=stream, flush=True)
         return None, None
     return entry, eval_lines_of(entry)
+
+
+def _read_eval_best(run_dir: Path, cfg: dict[str, Any]) -> dict[str, Any] | None:
+    """A resumed run's choice of ``best.pt`` so far (eval.json's ``best``, without its test evaluation, which the
+    end of this segment redoes); None when absent, unreadable, its ``best.pt`` is gone, or it was chosen by
+    another mode, seed or number of games than ``cfg``'s (its score would not compare)."""
+    try:
+        best = json.loads((run_dir / EVAL_FILE).read_text()).get("best")
+    except (OSError, ValueError, AttributeError):
+        return None
+    if not isinstance(best, dict) or not (run_dir / BEST).is_file():
+        return None
+    now = {"mode": cfg["eval_select"], "seed": int(cfg["eval_select_seed"]), "games": int(cfg["eval_games"])}
+    if {k: (best.get("select") or {}).get(k) for k in now} != now:
+        return None
+    return {k: v for k, v in best.items() if k != "test"}
 
 
 def _read_eval_history(path: Path) -> list[dict[str, Any]]:
