@@ -74,10 +74,10 @@ search-distill: $(STAMP) ## an agent that acts with no filter vs SimpleAgent, ~6
 
 SEARCH_RECIPE = runs/search_recipe_simple_s$(or $(seed),0)
 FINETUNE_SIMPLE = $(PY) -m pomrl.train variant=fast_finetune opp=simple seed=$(or $(seed),0)
-search-recipe: $(STAMP) ## the whole recipe vs SimpleAgent, no filter, ~112 min: 60 min of search-distill, 40 of A3C, 10 at entropy 0.001
+search-recipe: $(STAMP) ## the whole recipe vs SimpleAgent, no filter, ~112 min: 60 min of search-distill, 40 of A3C, 10 at entropy 0.001 [ARGS: for the last piece]
 	$(PY) -m pomrl.distill $(SEARCH_DISTILL_ARGS) hydra.run.dir=$(SEARCH_RECIPE)/student
 	$(FINETUNE_SIMPLE) init=$(SEARCH_RECIPE)/student time_limit_s=2400 eval_every_s=1200 hydra.run.dir=$(SEARCH_RECIPE)/finetune
-	$(FINETUNE_SIMPLE) init=$(SEARCH_RECIPE)/finetune algo.entropy_coeff=0.001 time_limit_s=600 eval_every_s=150 hydra.run.dir=$(SEARCH_RECIPE)/entropy001
+	$(FINETUNE_SIMPLE) init=$(SEARCH_RECIPE)/finetune algo.entropy_coeff=0.001 time_limit_s=600 eval_every_s=150 hydra.run.dir=$(SEARCH_RECIPE)/entropy001 $(ARGS)
 
 evaluate: $(STAMP) ## evaluate an agent: make evaluate ARGS="agent=mcts opp=simple games=200"
 	$(PY) -m pomrl.evaluate $(OVR) $(ARGS)

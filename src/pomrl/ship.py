@@ -102,9 +102,9 @@ def last_training_row(run_dir: Path) -> dict[str, float] | None:
     return {k: float(v[i]) for k, v in m.items() if math.isfinite(v[i])}
 
 
-def run_eval_entry(run_dir: Path, frames: int, checkpoint: str = "final.pt") -> dict[str, Any] | None:
-    """The run's end-of-run evaluation (``eval.json``) if it is of the checkpoint with ``frames`` frames; for
-    ``best.pt``, the test evaluation of the choice (``eval.json``'s ``best.test``)."""
+def run_eval_entry(run_dir: Path, frames: int, checkpoint: str | None = None) -> dict[str, Any] | None:
+    """The run's end-of-run evaluation (``eval.json``) if it is of the checkpoint with ``frames`` frames; for the
+    ``checkpoint`` ``best.pt``, the test evaluation of the choice (``eval.json``'s ``best.test``)."""
     from .checkpoint import BEST
 
     try:
