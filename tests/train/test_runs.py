@@ -295,7 +295,10 @@ def test_eval_select_keeps_the_best_validation_weights_and_tests_them_on_unseen_
 
 
 def test_a_resumed_run_continues_the_choice_only_when_its_score_compares(tmp_path):
-    from pomrl.a3c.runner import _read_eval_best
+    from pomrl.a3c.runner import _read_eval_json, _saved_best
+
+    def _read_eval_best(run_dir, cfg):
+        return _saved_best(_read_eval_json(run_dir / "eval.json"), run_dir, cfg)
 
     cfg = {"eval_select": "greedy", "eval_select_seed": 1, "eval_games": 200}
     best = {"frames": 10, "select": {"mode": "greedy", "seed": 1, "games": 200, "mean_reward": 0.5}, "test": {}}

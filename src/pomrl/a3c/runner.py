@@ -369,9 +369,10 @@ class _Run:
         self.time_limit = float(cfg["time_limit_s"])
         self.eval_games = int(cfg.get("eval_games") or 0)
         self.start_frames = int(start["frames"])
-        self.history = _read_eval_history(run_dir / EVAL_FILE)  # a resumed run's earlier evaluations
+        saved = _read_eval_json(run_dir / EVAL_FILE)  # a resumed run's eval.json ({} when none)
+        self.history = list(saved.get("history", []))  # its earlier evaluations
         self.select = str(cfg.get("eval_select") or "none")  # the mode whose validation score picks best.pt
-        self.best = _read_eval_best(run_dir, cfg) if self.select != "none" else None  # a resumed run's choice so far
+        self.best = _saved_best(saved, run_dir, cfg) if self.select != "none" else None  # its choice so far
         self.status = "finished"
         self.error: str | None = None
         self.ready = 0  # workers that reported ready
@@ -593,8 +594,7 @@ class _Run:
             "wall_s": round(self.wall(), 3),
         }
         weights = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
-        seed = int(self.cfg["eval_select_seed"]) if split == "select" else None
-        entry = run_evaluation(self.cfg, weights, stop, self.run_dir if final else None, seed=seed)
+        entry = run_evaluation(self.cfg, weights, stop, self.run_dir if final else None, split=split)
         if entry is None:
             return None
         entry = {**at, **entry}
@@ -647,18 +647,17 @@ def run_evaluation(
     weights: dict[str, torch.Tensor],
     stop: Callable[[], bool],
     run_dir: Path | None,
-    seed: int | None = None,
+    split: str = "test",
     checkpoint: str = FINAL,
 ) -> dict[str, Any] | None:
     """One evaluation of ``weights`` under the run config ``cfg`` (its ``eval_*`` keys, opponent and env mode):
     the protocol fields and ``{mode: summary}`` per mode (each with ``command``, the ``pomrl.evaluate`` call that
     plays the same games on ``run_dir``'s ``checkpoint``; None for a periodic evaluation, whose weights are not
-    kept). ``seed``: the games' seed; None is ``eval_seed`` (``split`` test), another is ``split`` select (the
-    validation boards of ``eval_select``). None when ``stop()`` interrupted it."""
+    kept). ``split``: test (the games of ``eval_seed``) | select (the validation boards of ``eval_select``, seed
+    ``eval_select_seed``). None when ``stop()`` interrupted it."""
     from .checkpoint_agent import eval_command, evaluate_weights
 
-    split = "test" if seed is None else "select"
-    seed = int(cfg.get("eval_seed") or 0) if seed is None else int(seed)
+    seed = int(cfg["eval_select_seed"]) if split == "select" else int(cfg.get("eval_seed") or 0)
     games, modes = int(cfg["eval_games"]), list(cfg["eval_modes"])
     opp, env = cfg["opp"]["name"], cfg["env"]
     sm, tm = env.get("start_mode", "random_corners"), env.get("tie_mode", "paper")
@@ -726,14 +725,11 @@ def _final_evaluation(evaluate_final, stream) -> tuple[dict[str, Any] | None, li
     return entry, eval_lines_of(entry)
 
 
-def _read_eval_best(run_dir: Path, cfg: dict[str, Any]) -> dict[str, Any] | None:
-    """A resumed run's choice of ``best.pt`` so far (eval.json's ``best``, without its test evaluation, which the
-    end of this segment redoes); None when absent, unreadable, its ``best.pt`` is gone, or it was chosen by
-    another mode, seed or number of games than ``cfg``'s (its score would not compare)."""
-    try:
-        best = json.loads((run_dir / EVAL_FILE).read_text()).get("best")
-    except (OSError, ValueError, AttributeError):
-        return None
+def _saved_best(saved: dict[str, Any], run_dir: Path, cfg: dict[str, Any]) -> dict[str, Any] | None:
+    """A resumed run's choice of ``best.pt`` so far (``saved``, its eval.json: ``best``, without its test
+    evaluation, which the end of this segment redoes); None when absent, its ``best.pt`` is gone, or it was chosen
+    by another mode, seed or number of games than ``cfg``'s (its score would not compare)."""
+    best = saved.get("best")
     if not isinstance(best, dict) or not (run_dir / BEST).is_file():
         return None
     now = {"mode": cfg["eval_select"], "seed": int(cfg["eval_select_seed"]), "games": int(cfg["eval_games"])}
@@ -742,12 +738,13 @@ def _read_eval_best(run_dir: Path, cfg: dict[str, Any]) -> dict[str, Any] | None
     return {k: v for k, v in best.items() if k != "test"}
 
 
-def _read_eval_history(path: Path) -> list[dict[str, Any]]:
-    """The earlier evaluations of a resumed run (``eval.json``'s ``history``; none if absent or unreadable)."""
+def _read_eval_json(path: Path) -> dict[str, Any]:
+    """A resumed run's ``eval.json`` (its ``history`` and ``best``); {} if absent, unreadable or not an object."""
     try:
-        return list(json.loads(path.read_text()).get("history", []))
-    except (OSError, ValueError, AttributeError):
-        return []
+        saved = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return saved if isinstance(saved, dict) else {}
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
