@@ -31,6 +31,8 @@ VERSION = 1
 LAST = "last.pt"
 FINAL = "final.pt"
 BEST = "best.pt"  # the periodic evaluation's best weights (``eval_select``), a kind "model" checkpoint
+#: the counters that say when a checkpoint (or an evaluation of it) was made
+RUN_COUNTERS = ("frames", "episodes", "updates", "wall_s")
 #: the checkpoint kinds and the keys each must hold
 KINDS = {"train": ("model", "optimizer", "counters", "config"), "model": ("model", "counters", "config")}
 

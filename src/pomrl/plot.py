@@ -51,6 +51,11 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
+def read_runs(root: Path) -> dict[str, list[dict[str, np.ndarray]]]:
+    """{variant label: [the numeric columns of each seed's metrics.csv]} under ``root``, each file read once."""
+    return {label: [read_csv(f) for f in files] for label, files in find_runs(root).items()}
+
+
 def sample_sd(x: np.ndarray, axis: int = 0) -> np.ndarray:
     """The standard deviation over seeds with n - 1 (0 for a single seed), the convention of docs/results.md."""
     x = np.asarray(x, dtype=float)
@@ -65,11 +70,10 @@ def _smooth(y: np.ndarray, w: int) -> np.ndarray:
     return np.concatenate([y[: w - 1], ys])
 
 
-def aggregate(files: list[Path], metric: str, x: str, points: int, smooth: int):
-    """(grid, mean, std, n_seeds) of ``metric`` against column ``x`` over the seeds in ``files``."""
+def aggregate(tables: list[dict[str, np.ndarray]], metric: str, x: str, points: int, smooth: int):
+    """(grid, mean, std, n_seeds) of ``metric`` against column ``x`` over the seeds' ``tables`` (:func:`read_csv`)."""
     curves = []
-    for f in files:
-        d = read_csv(f)
+    for d in tables:
         if metric not in d or x not in d:
             continue
         ok = np.isfinite(d[metric]) & np.isfinite(d[x])
@@ -85,13 +89,13 @@ def aggregate(files: list[Path], metric: str, x: str, points: int, smooth: int):
     return grid, ys.mean(0), sample_sd(ys), len(curves)
 
 
-def final_table(root: Path, metric: str = "train/reward_mean") -> list[dict]:
-    """Per variant: the last logged ``metric`` of each seed, with mean and std over seeds, and the run budget."""
+def final_table(runs: dict[str, list[dict[str, np.ndarray]]], metric: str = "train/reward_mean") -> list[dict]:
+    """Per variant of ``runs`` (:func:`read_runs`): the last logged ``metric`` of each seed, with mean and std over
+    seeds, and the run budget."""
     rows = []
-    for label, files in find_runs(root).items():
+    for label, tables in runs.items():
         finals, frames, walls = [], [], []
-        for f in files:
-            d = read_csv(f)
+        for d in tables:
             if metric not in d or not np.isfinite(d[metric]).any():
                 continue
             ok = np.isfinite(d[metric])
@@ -120,24 +124,26 @@ def plot(
     points: int = 200,
     smooth: int = 1,
     title: str | None = None,
+    runs: dict[str, list[dict[str, np.ndarray]]] | None = None,
 ) -> tuple[Path, Path]:
-    """Draw the curves of every variant under ``root``; returns (png path, csv path)."""
+    """Draw the curves of every variant under ``root`` (``runs``: its :func:`read_runs`, if already read);
+    returns (png path, csv path)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = find_runs(root)
+    runs = read_runs(root) if runs is None else runs
     if not runs:
         raise ValueError(f"run: no metrics.csv under {root}")
     out.mkdir(parents=True, exist_ok=True)
     axes_spec = [("frames", "frames"), ("wall_s", "wall time (minutes)")]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     table = []
-    for label, files in runs.items():
+    for label, tables in runs.items():
         color = None
         for ax, (x, xlabel) in zip(axes, axes_spec):
-            agg = aggregate(files, metric, x, points, smooth)
+            agg = aggregate(tables, metric, x, points, smooth)
             if agg is None:
                 continue
             grid, mean, std, n = agg
@@ -204,9 +210,10 @@ def main(argv: list[str] | None = None) -> None:
     if not root.is_dir():
         sys.exit(f"plot: run: {root} is not a directory")
     out = Path(o["out"]) if o["out"] else root / "plots"
-    table = final_table(root, o["metric"])
+    runs = read_runs(root)
+    table = final_table(runs, o["metric"])
     try:
-        png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"])
+        png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"], runs=runs)
     except ValueError as e:
         if not table:
             sys.exit(f"plot: {e}")

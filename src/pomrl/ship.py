@@ -105,7 +105,7 @@ def last_training_row(run_dir: Path) -> dict[str, float] | None:
 def run_eval_entry(run_dir: Path, frames: int, checkpoint: str | None = None) -> dict[str, Any] | None:
     """The run's end-of-run evaluation (``eval.json``) if it is of the checkpoint with ``frames`` frames; for the
     ``checkpoint`` ``best.pt``, the test evaluation of the choice (``eval.json``'s ``best.test``)."""
-    from .checkpoint import BEST
+    from .checkpoint import BEST, RUN_COUNTERS
 
     try:
         entry = json.loads((run_dir / "eval.json").read_text())
@@ -116,7 +116,7 @@ def run_eval_entry(run_dir: Path, frames: int, checkpoint: str | None = None) ->
     if checkpoint == BEST:
         best = entry.get("best")
         ok = isinstance(best, dict) and isinstance(best.get("test"), dict) and best.get("frames") == frames
-        return {**best["test"], **{k: best[k] for k in ("frames", "episodes", "updates", "wall_s")}} if ok else None
+        return {**best["test"], **{k: best[k] for k in RUN_COUNTERS}} if ok else None
     if not entry.get("final") or entry.get("frames") != frames:
         return None
     return {k: v for k, v in entry.items() if k not in ("history", "best")}

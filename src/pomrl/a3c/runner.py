@@ -47,7 +47,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..checkpoint import BEST, FINAL, LAST, load_checkpoint, save_checkpoint
+from ..checkpoint import BEST, FINAL, LAST, RUN_COUNTERS, load_checkpoint, save_checkpoint
 from ..models import make_actor_critic
 from .demo_replay import make_demo_replay
 from .factories import make_demonstrator, make_worker_env
@@ -613,7 +613,7 @@ class _Run:
         score = float(entry[self.select]["mean_reward"])
         if self.best is not None and score <= self.best["select"]["mean_reward"]:
             return
-        at = {k: entry[k] for k in ("frames", "episodes", "updates", "wall_s")}
+        at = {k: entry[k] for k in RUN_COUNTERS}
         save_checkpoint(self.run_dir / BEST, {"kind": "model", "model": weights, "config": self.cfg, "counters": at})
         select = {"mode": self.select, "seed": entry["seed"], "games": entry["games"], "mean_reward": score}
         self.best = {"checkpoint": BEST, **at, "select": select}
