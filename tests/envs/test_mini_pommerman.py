@@ -314,6 +314,32 @@ def test_enemy_planes_follow_the_tracker():
     assert (truth[..., 1] > 2).any()  # some SimpleAgent picked up IncrRange
 
 
+def test_skipped_step_proc_data_is_torchrls_no_op():
+    """The env skips torchrl's post-processing of a step's output: on this env's outputs (step and reset views,
+    any batch size) torchrl's own EnvBase._step_proc_data returns the same entries, unchanged; with
+    run_type_checks the env runs torchrl's."""
+    from torchrl.envs import EnvBase
+
+    from pomrl.envs.games import step_games
+
+    for B in (1, 5):
+        env = MiniPommermanEnv(num_envs=B, opponent="random", seed=3, safe_mask=True)
+        td = env.reset()
+        for _ in range(40):
+            td.set("action", torch.randint(0, 6, (B,)))
+            out = env._to_td(step_games(env.games, env._actions(td)), with_reward=True)
+            assert env._step_proc_data(out) is out
+            ref = EnvBase._step_proc_data(env, out.clone())
+            assert set(ref.keys(True, True)) == set(out.keys(True, True))
+            for key in out.keys(True, True):
+                assert ref.get(key).shape == out.get(key).shape and torch.equal(ref.get(key), out.get(key)), key
+            _, td = env.step_and_maybe_reset(td)
+    env.run_type_checks = True
+    bad = out.clone().set("reward", out["reward"].double())
+    with pytest.raises(TypeError, match="reward.dtype"):
+        env._step_proc_data(bad)
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [

@@ -184,6 +184,15 @@ class MiniPommermanEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         return self._to_td(step_games(self.games, self._actions(tensordict)), with_reward=True)
 
+    def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
+        """torchrl's post-processing of a step's output (each reward viewed to its spec's shape, missing done keys
+        completed) leaves this env's outputs unchanged: :meth:`_to_td` writes the reward and every done key at the
+        spec's shapes (tested against :meth:`EnvBase._step_proc_data`), so it is skipped (docs/env.md, "Speed");
+        with ``run_type_checks`` set, torchrl's own runs (with its type checks)."""
+        if self.run_type_checks:
+            return super()._step_proc_data(next_tensordict_out)
+        return next_tensordict_out
+
     def _actions(self, tensordict: TensorDictBase) -> np.ndarray:
         """The learner actions of ``tensordict`` as the int64 ``[B]`` array the compiled step reads."""
         a = tensordict.get("action")
@@ -200,8 +209,10 @@ class MiniPommermanEnv(EnvBase):
         observation, reward and done; the root holds the reset view for the games ended and the ``next`` view for
         the others, and the entries that a reset does not write (``"action"``, a policy's outputs) are zeroed on
         the rows reset (torchrl's ``pad=0``). The step is :meth:`~torchrl.envs.EnvBase.step`'s own path (shape
-        check, :meth:`_step_proc_data`, ``"next"`` set in place); a tensordict that needs its other paths (a
-        ``"_step"`` mask, a preset ``"next"``) takes the base class's method.
+        check, :meth:`_step_proc_data`, ``"next"`` set in place); when the step ended games, ``step_mdp`` is
+        skipped too (the reset view replaces what it would carry from ``next``; the root's other entries are
+        taken from the root, less ``_NOT_CARRIED``), unless post-step-mdp hooks need its output; a tensordict
+        that needs its other paths (a ``"_step"`` mask, a preset ``"next"``) takes the base class's method.
         """
         if "_step" in tensordict.keys() or "next" in tensordict.keys():
             return super()._step_and_maybe_reset(tensordict)
@@ -210,9 +221,14 @@ class MiniPommermanEnv(EnvBase):
         self._assert_tensordict_shape(tensordict)
         out, reset_out = step_reset_games(self.games, self._actions(tensordict))
         tensordict.set("next", self._step_proc_data(self._to_td(out, with_reward=True)))
-        tensordict_ = self._step_mdp(tensordict)
-        if self._post_step_mdp_hooks is not None:
-            tensordict, tensordict_ = self._post_step_mdp_hooks(tensordict, tensordict_)
+        if reset_out is not None and self._post_step_mdp_hooks is None:
+            # the reset view rewrites every entry that step_mdp would carry from "next", so step_mdp is skipped:
+            # the root's other entries (those step_mdp keeps) are read from the root itself
+            tensordict_ = tensordict
+        else:
+            tensordict_ = self._step_mdp(tensordict)
+            if self._post_step_mdp_hooks is not None:
+                tensordict, tensordict_ = self._post_step_mdp_hooks(tensordict, tensordict_)
         if reset_out is not None:
             ended = torch.from_numpy(out.done).reshape(self.batch_size).to(self.device)
             tensordict_ = self._to_td(reset_out, with_reward=False, rest=(tensordict_, ended))
@@ -247,7 +263,7 @@ class MiniPommermanEnv(EnvBase):
         if rest is not None:
             td, rows = rest
             for key, value in td.items():
-                if key not in src:
+                if key not in src and key not in _NOT_CARRIED:
                     src[key] = _zero_rows(value, rows)
         if self._on_cpu:
             # the arrays are fresh CPU arrays of the spec'd shapes: skip tensordict's per-key validation
@@ -266,6 +282,11 @@ class MiniPommermanEnv(EnvBase):
         if mode == "rgb_array":
             return render_rgb(s)
         raise ValueError(f"unknown render mode {mode!r}; expected 'ansi' or 'rgb_array'")
+
+
+#: the root entries that torchrl's step_mdp does not carry to the next root (besides the observation and done
+#: entries, which the reset view rewrites): the step's output, the reward, a reset mask
+_NOT_CARRIED = frozenset(("next", "reward", "_reset"))
 
 
 def _zero_rows(value, rows: torch.Tensor):
