@@ -135,10 +135,14 @@ class ListQueue(list):
         self.append(msg)
 
 
-def run_worker_in_process(reuse: bool, is_demo: bool = False, masked: bool = False, dtype: str = "float32"):
-    """``WINDOWS`` updates of one worker (``_work``) in this process; returns the env's actions, the pushed
-    gradients of every update, the update logs and the ``hidden`` each ``a3c_loss`` call was given."""
+def run_worker_in_process(
+    reuse: bool, is_demo: bool = False, masked: bool = False, dtype: str = "float32", collect: str = "loop"
+):
+    """``WINDOWS`` updates of one worker (``_work``) in this process, collecting with ``algo.collect=collect``;
+    returns the env's actions, the pushed gradients of every update, the update logs and the ``hidden`` each
+    ``a3c_loss`` call was given."""
     overrides = [
+        f"algo.collect={collect}",
         f"env.num_envs={NUM_ENVS}",
         f"algo.t_max={T_MAX}",
         f"total_frames={WINDOWS * NUM_ENVS * T_MAX}",
@@ -218,9 +222,19 @@ def test_demonstrator_workers_ignore_the_option():
     assert not worker_mod.reuses_acting_graph({"reuse_acting_graph": True}, is_demo=True)
     assert worker_mod.reuses_acting_graph({"reuse_acting_graph": True}, is_demo=False)
     assert not worker_mod.reuses_acting_graph({}, is_demo=False)
-    # the torchrl Collector path calls the policy outside the worker's window loop: the option is ignored there
-    assert not worker_mod.reuses_acting_graph({"reuse_acting_graph": True, "collect": "collector"}, is_demo=False)
+    assert worker_mod.reuses_acting_graph({"reuse_acting_graph": True, "collect": "collector"}, is_demo=False)
     validate_train_config(compose_cfg("algo.collect=collector"))  # the default (true) composes with the Collector
+
+
+def test_the_torchrl_collector_path_reuses_the_acting_graph_too():
+    """With ``algo.collect=collector`` the Collector's rollout calls the policy once per step of the window (its
+    probing call when it is built is dropped): a model-free worker acts and pushes the same with the option on as
+    off, and each loss got the window's ``hidden`` with its graph."""
+    off = run_worker_in_process(False, collect="collector")
+    on = run_worker_in_process(True, collect="collector")
+    assert all(h is None for h in off[3])
+    assert all(h is not None and h.shape == (NUM_ENVS, T_MAX, 128) and h.grad_fn is not None for h in on[3])
+    assert_same_updates(off, on)
 
 
 def test_kept_hidden_is_the_trunk_under_its_autocast():

@@ -111,11 +111,10 @@ def step_keys(
 
 def reuses_acting_graph(algo: Mapping[str, Any], is_demo: bool) -> bool:
     """Whether a worker's loss reuses its acting pass's trunk graph (``algo.reuse_acting_graph``): model-free
-    workers of the plain loop only; a demonstrator acts with the planner, so it has no acting trunk pass, and
-    ``algo.collect=collector`` calls the policy outside the worker's window loop: their losses run the trunk as
-    usual (the option is ignored there)."""
-    on = bool(algo.get("reuse_acting_graph", False)) and algo.get("collect", "loop") == "loop"
-    return on and not is_demo
+    workers only, with either ``algo.collect`` (the Collector's rollout calls the policy once per step of the
+    window, as the plain loop does); a demonstrator acts with the planner, so it has no acting trunk pass, and
+    its loss runs the trunk as usual (the option is ignored there)."""
+    return bool(algo.get("reuse_acting_graph", False)) and not is_demo
 
 
 def collect_window(
@@ -208,7 +207,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     losses = make_a3c_losses(model, algo, imitation_mask="planner_step" if danger else None)
     masked = bool(cfg["model"].get("masked_actions", False))
     safe = cfg["model"].get("action_filter", "none") == "safe"
-    reuse = reuses_acting_graph(algo, spec.is_demo)  # algo.reuse_acting_graph (model-free, algo.collect=loop)
+    reuse = reuses_acting_graph(algo, spec.is_demo)  # algo.reuse_acting_graph (model-free workers)
     if spec.is_demo:
         behaviour = spec.demo_factory(cfg, int(seeds[2]), model)
     else:
@@ -229,6 +228,8 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
+        if reuse:
+            behaviour.drop_hidden()  # the Collector's probing call when it is built is not a step of a window
         batches = iter(collector)
     else:
         td = env.reset()

@@ -323,7 +323,8 @@ class ActingPolicy(TensorDictModuleBase):
 
     ``keep_graph`` (``algo.reuse_acting_graph``): the trunk runs with grad enabled (even under ``torch.no_grad``)
     and each call's ``hidden`` is kept with its autograd graph; :meth:`take_hidden` returns the kept steps
-    stacked ``[B, T, hidden]`` (time last, as :func:`pomrl.a3c.worker.collect_window` stacks the window) for
+    stacked ``[B, T, hidden]`` (time last, as :func:`pomrl.a3c.worker.collect_window` and torchrl's ``Collector``
+    stack the window) for
     the loss, which then skips its own trunk pass. The policy head still runs without grad on the detached
     ``hidden`` (same values), so the sampled actions and the RNG use are those of ``keep_graph=False``.
     """
@@ -348,6 +349,11 @@ class ActingPolicy(TensorDictModuleBase):
             raise ValueError("ActingPolicy.take_hidden: no kept hidden (keep_graph=False, or no step since the last)")
         hidden, self.kept = torch.stack(self.kept, dim=-2), []
         return hidden
+
+    def drop_hidden(self) -> None:
+        """Forget the kept ``hidden`` of the calls so far: those of calls that are not steps of a window (torchrl's
+        ``Collector`` calls its policy once when it is built, to read its outputs)."""
+        self.kept = []
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         obs = td.get("observation")

@@ -35,4 +35,4 @@ max_grad_norm: 40.0       # clip each worker's gradient norm before the push; nu
 lock_updates: false       # false = Hogwild (lock-free pushes, as A3C); true = serialise optimiser steps
 collect: loop             # data collection: loop (env.step_and_maybe_reset, faster) | collector (torchrl Collector per worker)
 reuse_acting_graph: true  # true | false: model-free workers run the acting trunk pass with grad and the loss reuses
-                          # its graph (no second trunk pass on the window; demonstrators and collect=collector ignore it)
+                          # its graph (no second trunk pass on the window; demonstrator workers ignore it)
