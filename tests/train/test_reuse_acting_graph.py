@@ -237,6 +237,15 @@ def test_the_torchrl_collector_path_reuses_the_acting_graph_too():
     assert_same_updates(off, on)
 
 
+@pytest.mark.parametrize("reuse", [False, True])
+def test_the_collector_path_acts_and_pushes_as_the_plain_loop(reuse):
+    """``algo.collect=collector`` and ``loop`` give a model-free worker the same action stream (the Collector is
+    built under a fork of the RNG) and the same gradients at every update."""
+    loop = run_worker_in_process(reuse, collect="loop")
+    collector = run_worker_in_process(reuse, collect="collector")
+    assert_same_updates(loop, collector)
+
+
 def test_kept_hidden_is_the_trunk_under_its_autocast():
     """The acting pass runs the trunk module itself, so under ``compute_dtype: bfloat16`` it runs under the same
     autocast as the loss pass: each kept step is exactly the trunk's output on that step's observations (same

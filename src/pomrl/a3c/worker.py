@@ -168,17 +168,22 @@ class EpisodeTracker:
 
 def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch: int):
     """A single-process torchrl ``Collector`` over ``env`` (policy held by reference: weight copies into the local
-    model are seen at once), endless."""
+    model are seen at once), endless. Without trajectory ids (``track_traj_ids=False``: the loss reads the done
+    flags; updating the ids every step cost ~10% of the collection, docs/training.md "Throughput"). It is built
+    under a fork of torch's RNG, so that the policy call the Collector makes to read the policy's outputs leaves
+    the worker's action stream where the plain loop has it (the same actions, tested)."""
     from torchrl.collectors import Collector
 
-    return Collector(
-        env,
-        policy,
-        frames_per_batch=frames_per_batch,
-        total_frames=-1,
-        exploration_type=ExplorationType.RANDOM,
-        auto_register_policy_transforms=False,
-    )
+    with torch.random.fork_rng(devices=[]):
+        return Collector(
+            env,
+            policy,
+            frames_per_batch=frames_per_batch,
+            total_frames=-1,
+            exploration_type=ExplorationType.RANDOM,
+            auto_register_policy_transforms=False,
+            track_traj_ids=False,
+        )
 
 
 def run_worker(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: SharedCounters, queue, lock) -> None:
