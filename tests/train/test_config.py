@@ -178,6 +178,19 @@ def test_a_run_saved_with_algo_rollout_resumes_as_algo_collect():
     assert config_differences(upgrade_saved_config(old), cfg) == []
 
 
+def test_a_run_saved_with_the_plain_loop_resumes_under_the_collector_default():
+    """``algo.collect`` changes how the same actions and gradients are collected (tests/train/
+    test_reuse_acting_graph.py), not what is learned: it is resume-mutable, so a run saved under the old default
+    (``loop``) resumes under today's (``collector``)."""
+    cfg = compose_cfg()
+    assert cfg["algo"]["collect"] == "collector"
+    old = copy.deepcopy(cfg)
+    old["algo"]["collect"] = "loop"
+    assert config_differences(old, cfg) == []
+    old["algo"]["lr"] = 1.0
+    assert config_differences(old, cfg) == ["algo.lr"]
+
+
 def test_a_run_saved_before_init_and_env_danger_planes_resumes():
     from pomrl.a3c.config import upgrade_saved_config
 

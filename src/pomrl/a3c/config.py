@@ -31,6 +31,7 @@ RESUME_MUTABLE = {
     "eval_select_seed",
     "allow_oversubscribe",
     "algo.reuse_acting_graph",
+    "algo.collect",
 }
 #: algo keys added after runs were saved, at the values that meant what an older run did (upgrade_saved_config)
 ALGO_KEYS_ADDED = {"reuse_acting_graph": False, "critic_warmup_frames": 0}

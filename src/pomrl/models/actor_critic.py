@@ -324,9 +324,9 @@ class ActingPolicy(TensorDictModuleBase):
     ``keep_graph`` (``algo.reuse_acting_graph``): the trunk runs with grad enabled (even under ``torch.no_grad``)
     and each call's ``hidden`` is kept with its autograd graph; :meth:`take_hidden` returns the kept steps
     stacked ``[B, T, hidden]`` (time last, as :func:`pomrl.a3c.worker.collect_window` and torchrl's ``Collector``
-    stack the window) for
-    the loss, which then skips its own trunk pass. The policy head still runs without grad on the detached
-    ``hidden`` (same values), so the sampled actions and the RNG use are those of ``keep_graph=False``.
+    stack the window) for the loss, which then skips its own trunk pass. The policy head still runs without grad
+    on the detached ``hidden`` (same values), so the sampled actions and the RNG use are those of
+    ``keep_graph=False``.
     """
 
     def __init__(

@@ -33,6 +33,6 @@ adam_eps: 1.0e-5          # Adam epsilon; paper: 1e-5
 weight_decay: 1.0e-5      # Adam (L2) weight decay; paper: 1e-5
 max_grad_norm: 40.0       # clip each worker's gradient norm before the push; null = no clipping; paper: -
 lock_updates: false       # false = Hogwild (lock-free pushes, as A3C); true = serialise optimiser steps
-collect: loop             # data collection: loop (env.step_and_maybe_reset, faster) | collector (torchrl Collector per worker)
+collect: collector        # data collection: collector (a torchrl Collector per worker) | loop (env.step_and_maybe_reset); same actions and gradients
 reuse_acting_graph: true  # true | false: model-free workers run the acting trunk pass with grad and the loss reuses
                           # its graph (no second trunk pass on the window; demonstrator workers ignore it)
