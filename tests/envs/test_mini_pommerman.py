@@ -315,9 +315,9 @@ def test_enemy_planes_follow_the_tracker():
 
 
 def test_skipped_step_proc_data_is_torchrls_no_op():
-    """The env skips torchrl's post-processing of a step's output: on this env's outputs (step and reset views,
-    any batch size) torchrl's own EnvBase._step_proc_data returns the same entries, unchanged; with
-    run_type_checks the env runs torchrl's."""
+    """The env skips torchrl's post-processing of a step's output: on this env's step outputs (batch sizes 1 and
+    5, games that end and restart) torchrl's own EnvBase._step_proc_data returns the same entries, unchanged;
+    with run_type_checks the env runs torchrl's."""
     from torchrl.envs import EnvBase
 
     from pomrl.envs.games import step_games
