@@ -171,11 +171,12 @@ def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch:
     model are seen at once), endless. Without trajectory ids (``track_traj_ids=False``: the loss reads the done
     flags; updating the ids every step cost ~10% of the collection, docs/training.md "Throughput"). It is built
     under a fork of torch's RNG, so that the policy call the Collector makes to read the policy's outputs leaves
-    the worker's action stream where the plain loop has it (the same actions, tested)."""
+    the worker's action stream where the plain loop has it (the same actions, tested), and the ``hidden`` that
+    call kept (an :class:`~pomrl.models.ActingPolicy` with ``keep_graph``) is dropped: it is not a window step."""
     from torchrl.collectors import Collector
 
     with torch.random.fork_rng(devices=[]):
-        return Collector(
+        collector = Collector(
             env,
             policy,
             frames_per_batch=frames_per_batch,
@@ -184,6 +185,9 @@ def make_collector(env: EnvBase, policy: TensorDictModuleBase, frames_per_batch:
             auto_register_policy_transforms=False,
             track_traj_ids=False,
         )
+    if isinstance(policy, ActingPolicy):
+        policy.drop_hidden()
+    return collector
 
 
 def run_worker(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: SharedCounters, queue, lock) -> None:
@@ -233,8 +237,6 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
         collector = make_collector(env, behaviour, t_max * num_envs)
-        if reuse:
-            behaviour.drop_hidden()  # the Collector's probing call when it is built is not a step of a window
         batches = iter(collector)
     else:
         td = env.reset()
