@@ -87,3 +87,31 @@ def test_one_eval_row_per_run_still_gives_the_table_over_seeds(tmp_path, capsys)
     assert "| a | 3 | +0.700 +- 0.200 | +0.50 +0.70 +0.90 | 200 | 3 |" in captured.out
     assert "no curve drawn" in captured.err
     assert (tmp_path / "plots" / "final.csv").exists() and not (tmp_path / "plots" / "curves.png").exists()
+
+
+def test_values_at_minute_marks_are_the_nearest_logged_rows(tmp_path, capsys):
+    """``at=``: each seed's value on the row (with the metric logged) nearest each minute, then mean +- sd (n - 1)."""
+    write_run(tmp_path / "cell=a" / "seed=0", [0.0, 0.1, 0.2, 0.3, 0.4], wall_step=60.0)  # rows at 0, 1, 2, 3, 4 min
+    write_run(tmp_path / "cell=a" / "seed=1", [0.0, 0.3, 0.4, 0.5, 0.6], wall_step=60.0)
+    d = tmp_path / "cell=b" / "seed=0"
+    d.mkdir(parents=True)
+    with open(d / "metrics.csv", "w", newline="") as f:  # an empty cell at 2 min: the row at 2.5 min is nearest
+        w = csv.writer(f)
+        w.writerow(["frames", "episodes", "wall_s", "train/reward_mean"])
+        w.writerows([[0, 0, 0, -1.0], [100, 1, 120, ""], [200, 2, 150, -0.5], [300, 3, 240, 0.5]])
+    main([f"run={tmp_path}", "at=0,1.9,4"])
+    out = capsys.readouterr().out
+    assert "| a | seed=0 | +0.00 +0.20 +0.40 |" in out
+    assert "| a | seed=1 | +0.00 +0.40 +0.60 |" in out
+    assert "| a | mean +- sd | +0.00 +- 0.00 +0.30 +- 0.14 +0.50 +- 0.14 |" in out
+    assert "| b | seed=0 | -1.00 -0.50 +0.50 |" in out
+    rows = list(csv.DictReader(open(tmp_path / "plots" / "at.csv")))
+    assert [r["seed"] for r in rows] == ["seed=0", "seed=1", "mean", "sd", "seed=0"]
+    assert np.isclose(float(rows[3]["1.9"]), 0.2 / np.sqrt(2))
+
+
+def test_bad_minute_marks_give_a_one_line_error(tmp_path):
+    write_run(tmp_path / "cell=a" / "seed=0", [0.0, 0.1])
+    for bad in ("at=", "at=1,x", "at=-1", "at=nan"):
+        with pytest.raises(SystemExit, match="at must be minutes >= 0, comma-separated"):
+            main([f"run={tmp_path}", bad])

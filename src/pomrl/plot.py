@@ -8,7 +8,9 @@ convention of docs/results.md) as a shaded band, against frames and against wall
 a common grid up to the shortest seed's end. Writes ``curves.png`` and ``curves.csv`` (the aggregated numbers the
 plot was drawn from) into ``out``, and prints (and writes as ``final.csv``) a table of each variant's last logged
 value: mean and standard deviation (n - 1) over seeds. A column with one value per run (the end-of-run evaluation,
-``metric=eval/sample_reward_mean``) has no curve to draw; the table is still printed and written.
+``metric=eval/sample_reward_mean``) has no curve to draw; the table is still printed and written. With
+``at=1,5,10`` it also prints (and writes as ``at.csv``) each seed's value at those minutes of wall time: the logged
+row nearest each mark, the rule of the per-minute columns in docs/results.md, and the mean +- sd over seeds.
 """
 
 from __future__ import annotations
@@ -54,6 +56,22 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
 def read_runs(root: Path) -> dict[str, list[dict[str, np.ndarray]]]:
     """{variant label: [the numeric columns of each seed's metrics.csv]} under ``root``, each file read once."""
     return {label: [read_csv(f) for f in files] for label, files in find_runs(root).items()}
+
+
+def at_minutes(tables: list[dict[str, np.ndarray]], metric: str, minutes: list[float]) -> np.ndarray:
+    """(seeds, marks) array: each seed's ``metric`` on its logged row (``metric`` not empty) whose ``wall_s`` is
+    nearest each of ``minutes`` (the first such row on a tie); NaN for a seed without that column."""
+    out = np.full((len(tables), len(minutes)), np.nan)
+    for i, d in enumerate(tables):
+        if metric not in d or "wall_s" not in d:
+            continue
+        ok = np.isfinite(d[metric]) & np.isfinite(d["wall_s"])
+        if not ok.any():
+            continue
+        wall, vals = d["wall_s"][ok], d[metric][ok]
+        for j, m in enumerate(minutes):
+            out[i, j] = vals[int(np.argmin(np.abs(wall - 60.0 * m)))]
+    return out
 
 
 def sample_sd(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -182,12 +200,15 @@ USAGE = """usage: python -m pomrl.plot run=DIR [metric=COLUMN] [smooth=N] [point
   smooth  moving-average window over log rows before aggregating (default 1 = none)
   points  grid points for aggregating seeds (default 200)
   out     output directory (default RUN/plots)
-  title   figure title (default the run directory's name)"""
+  title   figure title (default the run directory's name)
+  at      minutes of wall time, comma-separated (e.g. at=1,5,10,15,20): also print each seed's value of metric
+          at the logged row nearest each mark, and the mean +- sd over seeds (written as OUT/at.csv)"""
 
 
 def parse_args(argv: list[str]) -> dict:
     """``key=value`` arguments (the same form as the Hydra entry points)."""
     opts = {"metric": "train/reward_mean", "smooth": "1", "points": "200", "out": None, "title": None, "run": None}
+    opts["at"] = None
     for a in argv:
         if a in ("-h", "--help"):
             print(USAGE)
@@ -201,7 +222,43 @@ def parse_args(argv: list[str]) -> dict:
     for k in ("smooth", "points"):
         if not opts[k].isdigit() or int(opts[k]) < 1:
             sys.exit(f"plot: {k} must be a positive integer, got {opts[k]!r}")
+    if opts["at"] is not None:
+        text = opts["at"]
+        try:
+            opts["at"] = [float(m) for m in text.split(",")]
+        except ValueError:
+            opts["at"] = []
+        if not opts["at"] or any(not np.isfinite(m) or m < 0 for m in opts["at"]):
+            sys.exit(f"plot: at must be minutes >= 0, comma-separated (e.g. at=1,5,10), got {text!r}")
     return opts
+
+
+def print_at_table(
+    root: Path, runs: dict[str, list[dict[str, np.ndarray]]], metric: str, minutes: list[float], out: Path
+) -> None:
+    """Print, and write as ``out/at.csv``, :func:`at_minutes` of every seed of every variant of ``runs`` (seeds in
+    the order of :func:`find_runs`, named by their folder) and each variant's mean +- sd (n - 1) over seeds."""
+    files = find_runs(root)
+    marks = " / ".join(f"{m:g}" for m in minutes)
+    print(f"| variant | seed | {metric} at {marks} min |")
+    print("|---|---|---|")
+    rows = []
+    for label, tables in runs.items():
+        vals = at_minutes(tables, metric, minutes)
+        for f, v in zip(files[label], vals):
+            rows.append({"variant": label, "seed": f.parent.name, **{f"{m:g}": x for m, x in zip(minutes, v)}})
+            print(f"| {label} | {f.parent.name} | {' '.join(f'{x:+.2f}' for x in v)} |")
+        vals = vals[np.isfinite(vals).all(axis=1)]  # seeds that logged the column
+        if len(vals) > 1:
+            mean, sd = vals.mean(axis=0), sample_sd(vals)
+            rows.append({"variant": label, "seed": "mean", **{f"{m:g}": x for m, x in zip(minutes, mean)}})
+            rows.append({"variant": label, "seed": "sd", **{f"{m:g}": x for m, x in zip(minutes, sd)}})
+            print(f"| {label} | mean +- sd | {' '.join(f'{a:+.2f} +- {b:.2f}' for a, b in zip(mean, sd))} |")
+    with open(out / "at.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["variant", "seed", *(f"{m:g}" for m in minutes)])
+        w.writeheader()
+        w.writerows(rows)
+    print(f"plot: values at {marks} minutes: {out / 'at.csv'}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -232,6 +289,8 @@ def main(argv: list[str] | None = None) -> None:
             f"| {r['variant']} | {r['seeds']} | {r['mean']:+.3f} +- {r['std']:.3f} | {r['per_seed']} "
             f"| {r['frames']:,.0f} | {r['wall_s']:.0f} |"
         )
+    if o["at"] is not None:
+        print_at_table(root, runs, o["metric"], o["at"], out)
     if png is None:
         print(f"plot: final values: {out / 'final.csv'}")
     else:
