@@ -207,8 +207,15 @@ USAGE = """usage: python -m pomrl.plot run=DIR [metric=COLUMN] [smooth=N] [point
 
 def parse_args(argv: list[str]) -> dict:
     """``key=value`` arguments (the same form as the Hydra entry points)."""
-    opts = {"metric": "train/reward_mean", "smooth": "1", "points": "200", "out": None, "title": None, "run": None}
-    opts["at"] = None
+    opts = {
+        "metric": "train/reward_mean",
+        "smooth": "1",
+        "points": "200",
+        "out": None,
+        "title": None,
+        "run": None,
+        "at": None,
+    }
     for a in argv:
         if a in ("-h", "--help"):
             print(USAGE)
