@@ -53,9 +53,11 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def read_runs(root: Path) -> dict[str, list[dict[str, np.ndarray]]]:
-    """{variant label: [the numeric columns of each seed's metrics.csv]} under ``root``, each file read once."""
-    return {label: [read_csv(f) for f in files] for label, files in find_runs(root).items()}
+def read_runs(root: Path, found: dict[str, list[Path]] | None = None) -> dict[str, list[dict[str, np.ndarray]]]:
+    """{variant label: [the numeric columns of each seed's metrics.csv]} under ``root`` (``found``: its
+    :func:`find_runs`, if already listed), each file read once, in the order of :func:`find_runs`."""
+    found = find_runs(root) if found is None else found
+    return {label: [read_csv(f) for f in files] for label, files in found.items()}
 
 
 def at_minutes(tables: list[dict[str, np.ndarray]], metric: str, minutes: list[float]) -> np.ndarray:
@@ -241,31 +243,34 @@ def parse_args(argv: list[str]) -> dict:
 
 
 def print_at_table(
-    root: Path, runs: dict[str, list[dict[str, np.ndarray]]], metric: str, minutes: list[float], out: Path
+    found: dict[str, list[Path]],
+    runs: dict[str, list[dict[str, np.ndarray]]],
+    metric: str,
+    minutes: list[float],
+    out: Path,
 ) -> None:
-    """Print, and write as ``out/at.csv``, :func:`at_minutes` of every seed of every variant of ``runs`` (seeds in
-    the order of :func:`find_runs`, named by their folder) and each variant's mean +- sd (n - 1) over seeds."""
-    files = find_runs(root)
-    marks = " / ".join(f"{m:g}" for m in minutes)
-    print(f"| variant | seed | {metric} at {marks} min |")
+    """Print, and write as ``out/at.csv``, :func:`at_minutes` of every seed of every variant of ``runs`` (its
+    :func:`read_runs` of ``found``; each seed named by its folder) and each variant's mean +- sd (n - 1) over seeds."""
+    marks = [f"{m:g}" for m in minutes]
+    print(f"| variant | seed | {metric} at {' / '.join(marks)} min |")
     print("|---|---|---|")
     rows = []
     for label, tables in runs.items():
         vals = at_minutes(tables, metric, minutes)
-        for f, v in zip(files[label], vals):
-            rows.append({"variant": label, "seed": f.parent.name, **{f"{m:g}": x for m, x in zip(minutes, v)}})
+        for f, v in zip(found[label], vals):
+            rows.append({"variant": label, "seed": f.parent.name, **dict(zip(marks, v))})
             print(f"| {label} | {f.parent.name} | {' '.join(f'{x:+.2f}' for x in v)} |")
         vals = vals[np.isfinite(vals).all(axis=1)]  # seeds that logged the column
         if len(vals) > 1:
             mean, sd = vals.mean(axis=0), sample_sd(vals)
-            rows.append({"variant": label, "seed": "mean", **{f"{m:g}": x for m, x in zip(minutes, mean)}})
-            rows.append({"variant": label, "seed": "sd", **{f"{m:g}": x for m, x in zip(minutes, sd)}})
+            rows.append({"variant": label, "seed": "mean", **dict(zip(marks, mean))})
+            rows.append({"variant": label, "seed": "sd", **dict(zip(marks, sd))})
             print(f"| {label} | mean +- sd | {' '.join(f'{a:+.2f} +- {b:.2f}' for a, b in zip(mean, sd))} |")
     with open(out / "at.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=["variant", "seed", *(f"{m:g}" for m in minutes)])
+        w = csv.DictWriter(fh, fieldnames=["variant", "seed", *marks])
         w.writeheader()
         w.writerows(rows)
-    print(f"plot: values at {marks} minutes: {out / 'at.csv'}")
+    print(f"plot: values at {' / '.join(marks)} minutes: {out / 'at.csv'}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -274,7 +279,8 @@ def main(argv: list[str] | None = None) -> None:
     if not root.is_dir():
         sys.exit(f"plot: run: {root} is not a directory")
     out = Path(o["out"]) if o["out"] else root / "plots"
-    runs = read_runs(root)
+    found = find_runs(root)
+    runs = read_runs(root, found)
     table = final_table(runs, o["metric"])
     try:
         png, csv_path = plot(root, out, o["metric"], int(o["points"]), int(o["smooth"]), o["title"], runs=runs)
@@ -297,7 +303,7 @@ def main(argv: list[str] | None = None) -> None:
             f"| {r['frames']:,.0f} | {r['wall_s']:.0f} |"
         )
     if o["at"] is not None:
-        print_at_table(root, runs, o["metric"], o["at"], out)
+        print_at_table(found, runs, o["metric"], o["at"], out)
     if png is None:
         print(f"plot: final values: {out / 'final.csv'}")
     else:
