@@ -105,6 +105,12 @@ def _target(cell, d):
     return r * N + c
 
 
+@njit(cache=True, inline="always")
+def _burning(s, cell):
+    """Whether ``cell`` holds a flame of any remaining life."""
+    return s[OFF_FLAMES + 3 * cell] + s[OFF_FLAMES + 3 * cell + 1] + s[OFF_FLAMES + 3 * cell + 2] > 0
+
+
 neighbour = _target  # public name: the cell one step from ``cell`` in direction ``d``, or -1 off the board
 
 
@@ -178,10 +184,16 @@ def step_ws(s, a0, a1, ws):
     des0 = -1
     des1 = -1
     nb = s[OFF_NBOMBS]
+    # Every cell still burning after 6.1 shows FLAMES. Only an agent's or a bomb's cell cleared below can hide
+    # one again (never in reachable play, rules.md §2; the fuzz traces have such states), and only then does 6.10
+    # redraw the flames of the whole board; otherwise it draws the new blast cells alone.
+    redraw = False
     for i in range(na):
         aid = alive_id0 if i == 0 else alive_id1
         ao = OFF_AGENTS + aid * AGENT_FIELDS
         p = s[ao + A_ROW] * N + s[ao + A_COL]
+        if s[OFF_NFLAMES] > 0 and _burning(s, p):
+            redraw = True
         s[OFF_BOARD + p] = PASSAGE
         d = p
         act = a0 if aid == 0 else a1
@@ -218,6 +230,8 @@ def step_ws(s, a0, a1, ws):
     for k in range(nb):
         bo = k * BOMB_FIELDS
         p = s[OFF_BOMBS + bo + B_ROW] * N + s[OFF_BOMBS + bo + B_COL]
+        if s[OFF_NFLAMES] > 0 and _burning(s, p):
+            redraw = True
         s[OFF_BOARD + p] = PASSAGE
         ws[_W_BPOS + k] = p
         ws[_W_BDES + k] = p
@@ -507,11 +521,12 @@ def step_ws(s, a0, a1, ws):
         for c in range(NCELLS):
             if ws[_W_BLAST + c] != 0:
                 s[OFF_FLAMES + 3 * c + 2] += 1
+                s[OFF_BOARD + c] = FLAMES
                 added += 1
         s[OFF_NFLAMES] += added
-    if s[OFF_NFLAMES] > 0:
+    if redraw:
         for c in range(NCELLS):
-            if s[OFF_FLAMES + 3 * c] + s[OFF_FLAMES + 3 * c + 1] + s[OFF_FLAMES + 3 * c + 2] > 0:
+            if _burning(s, c):
                 s[OFF_BOARD + c] = FLAMES
     for i in range(na):
         aid = alive_id0 if i == 0 else alive_id1
