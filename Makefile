@@ -88,6 +88,9 @@ sweep: $(STAMP) ## run a paper figure's sweep: make sweep EXP=fig3a [RESUME=mult
 plot: $(STAMP) ## plot a sweep: make plot RUN=multirun/...
 	$(PY) -m pomrl.plot run=$(RUN) $(ARGS)
 
+report: $(STAMP) ## the per-seed rows of a results table: make report RUN=docs/runs/... ARGS="at=1,5,10"
+	$(PY) -m pomrl.report run=$(RUN) $(ARGS)
+
 ship: $(STAMP) ## ship a run's policy as models/NAME.pt + model card: make ship RUN=runs/... NAME=pi_a3c_static
 	$(PY) -m pomrl.ship $(RUN) $(NAME) $(ARGS)
 
@@ -101,4 +104,4 @@ clean: clean-numba ## remove caches (keeps .venv and runs)
 	rm -rf .pytest_cache .ruff_cache .hypothesis build src/*.egg-info
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-all lint format bench conformance train distill unfiltered search-distill search-recipe evaluate sweep plot ship play clean clean-numba
+.PHONY: help install test test-all lint format bench conformance train distill unfiltered search-distill search-recipe evaluate sweep plot report ship play clean clean-numba
