@@ -207,6 +207,31 @@ USAGE = """usage: python -m pomrl.plot run=DIR [metric=COLUMN] [smooth=N] [point
           at the logged row nearest each mark, and the mean +- sd over seeds (written as OUT/at.csv)"""
 
 
+def parse_key_values(argv: list[str], opts: dict, prog: str, usage: str) -> dict:
+    """Fill ``opts`` (its keys are the allowed ones, its values the defaults) from ``key=value`` arguments, the form
+    of the Hydra entry points; ``-h`` prints ``usage``; anything else is a one-line error naming ``prog``."""
+    for a in argv:
+        if a in ("-h", "--help"):
+            print(usage)
+            sys.exit(0)
+        k, sep, v = a.partition("=")
+        if not sep or k not in opts:
+            sys.exit(f"{prog}: unknown argument {a!r} (expected key=value with key in {', '.join(opts)})")
+        opts[k] = v
+    return opts
+
+
+def parse_minutes(text: str, prog: str) -> list[float]:
+    """``at=1,5,10``: minutes of wall time >= 0, comma-separated; a one-line error naming ``prog`` otherwise."""
+    try:
+        minutes = [float(m) for m in text.split(",")]
+    except ValueError:
+        minutes = []
+    if not minutes or any(not np.isfinite(m) or m < 0 for m in minutes):
+        sys.exit(f"{prog}: at must be minutes >= 0, comma-separated (e.g. at=1,5,10), got {text!r}")
+    return minutes
+
+
 def parse_args(argv: list[str]) -> dict:
     """``key=value`` arguments (the same form as the Hydra entry points)."""
     opts = {
@@ -218,27 +243,14 @@ def parse_args(argv: list[str]) -> dict:
         "run": None,
         "at": None,
     }
-    for a in argv:
-        if a in ("-h", "--help"):
-            print(USAGE)
-            sys.exit(0)
-        k, sep, v = a.partition("=")
-        if not sep or k not in opts:
-            sys.exit(f"plot: unknown argument {a!r} (expected key=value with key in {', '.join(opts)})")
-        opts[k] = v
+    parse_key_values(argv, opts, "plot", USAGE)
     if not opts["run"]:
         sys.exit("plot: run=DIR is required (a sweep or run directory)")
     for k in ("smooth", "points"):
         if not opts[k].isdigit() or int(opts[k]) < 1:
             sys.exit(f"plot: {k} must be a positive integer, got {opts[k]!r}")
     if opts["at"] is not None:
-        text = opts["at"]
-        try:
-            opts["at"] = [float(m) for m in text.split(",")]
-        except ValueError:
-            opts["at"] = []
-        if not opts["at"] or any(not np.isfinite(m) or m < 0 for m in opts["at"]):
-            sys.exit(f"plot: at must be minutes >= 0, comma-separated (e.g. at=1,5,10), got {text!r}")
+        opts["at"] = parse_minutes(opts["at"], "plot")
     return opts
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plot import at_minutes, find_runs, read_runs, sample_sd
+from .plot import at_minutes, find_runs, parse_key_values, parse_minutes, read_runs, sample_sd
 
 DEFAULT_COLUMNS = ("train/reward_mean", "train/suicide_rate", "train/episode_len")
 EVAL_MODES = ("sample", "greedy")
@@ -137,22 +137,10 @@ USAGE = """usage: python -m pomrl.report run=DIR at=MINUTES [columns=COL,COL,...
 
 def parse_args(argv: list[str]) -> dict:
     opts = {"run": None, "at": None, "columns": ",".join(DEFAULT_COLUMNS), "out": None}
-    for a in argv:
-        if a in ("-h", "--help"):
-            print(USAGE)
-            sys.exit(0)
-        k, sep, v = a.partition("=")
-        if not sep or k not in opts:
-            sys.exit(f"report: unknown argument {a!r} (expected key=value with key in {', '.join(opts)})")
-        opts[k] = v
+    parse_key_values(argv, opts, "report", USAGE)
     if not opts["run"] or not opts["at"]:
         sys.exit("report: run=DIR and at=MINUTES are required (e.g. run=docs/runs/fig3b_paper at=1,5,10)")
-    try:
-        opts["at"] = [float(m) for m in opts["at"].split(",")]
-    except ValueError:
-        sys.exit(f"report: at must be minutes >= 0, comma-separated (e.g. at=1,5,10), got {opts['at']!r}")
-    if any(not np.isfinite(m) or m < 0 for m in opts["at"]):
-        sys.exit(f"report: at must be minutes >= 0, got {opts['at']}")
+    opts["at"] = parse_minutes(opts["at"], "report")
     opts["columns"] = tuple(c for c in opts["columns"].split(",") if c)
     if not opts["columns"]:
         sys.exit("report: columns must name at least one metrics.csv column")
