@@ -90,6 +90,19 @@ def test_the_families_differ_only_where_their_files_say():
     assert fast["demo"]["opponent_model"] == "simple"  # the recipe's demonstrator models the real opponent
 
 
+def test_the_hinge_family_acts_unfiltered_and_learns_the_filter_as_a_label():
+    """hinge_*: the recipe with no filter when acting, the hinge on the filter's unsafe actions, DAgger labels."""
+    from omegaconf import OmegaConf
+
+    pi = OmegaConf.to_container(_compose(["variant=hinge_pi_r75", "opp=static"]), resolve=True)
+    assert pi["k"] == 1 and pi["model"]["action_filter"] == "none" and pi["model"]["danger_planes"] == 10
+    assert pi["algo"]["safety_coeff"] == 1.0 and pi["algo"]["safety_margin"] == 10.0 and pi["algo"]["lr"] == 5e-4
+    assert pi["demo"]["acting"] == "learner" and pi["demo"]["action_filter"] == "safe"
+    assert pi["demo"]["opponent_model"] == "static"  # the recipe's demonstrator models the real opponent
+    a3c = OmegaConf.to_container(_compose(["variant=hinge_a3c", "opp=static"]), resolve=True)
+    assert a3c["k"] == 0 and a3c["model"]["action_filter"] == "none" and a3c["algo"]["safety_coeff"] == 1.0
+
+
 def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():
     c = _compose(["variant=fast_static"])
     assert c.opp.name == "static" and 0 < c.time_limit_s <= 900 and c.k == 0
