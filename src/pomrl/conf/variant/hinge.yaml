@@ -6,7 +6,7 @@ defaults:
   - recipe
   - _self_
 model:
-  action_filter: none     # DEVIATION from the recipe: the policy acts unfiltered, in training and evaluation
+  action_filter: none     # the policy acts unfiltered, in training and evaluation (as the paper; the recipe filters)
   danger_planes: 10       # DEVIATION from the paper: 10 more input planes, the cells the known bombs/flames make deadly after 1..10 steps
 algo:
   safety_coeff: 1.0       # DEVIATION: weight of the hinge on the filter's unsafe actions (pomrl.objectives.unsafe_hinge), every worker
