@@ -1,7 +1,8 @@
 # @package _global_
 # The hinge family (issue 11): the recipe (pomrl/conf/variant/recipe.yaml) with no filter when acting. The filter's
 # verdicts are a training label only: a hinge pushes every unsafe logit below the safe ones, on every worker's
-# states. Used by hinge_a3c and hinge_pi_r75; measured in docs/results.md ("The hinge family vs Static").
+# states. Used by hinge_a3c and hinge_pi_r75; measured in docs/results.md ("Figure 3a at
+# the preset's 20 minutes, the hinge family").
 defaults:
   - recipe
   - _self_
