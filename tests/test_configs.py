@@ -101,6 +101,10 @@ def test_the_hinge_family_acts_unfiltered_and_learns_the_filter_as_a_label():
     assert pi["demo"]["opponent_model"] == "static"  # the recipe's demonstrator models the real opponent
     a3c = OmegaConf.to_container(_compose(["variant=hinge_a3c", "opp=static"]), resolve=True)
     assert a3c["k"] == 0 and a3c["model"]["action_filter"] == "none" and a3c["algo"]["safety_coeff"] == 1.0
+    control = OmegaConf.to_container(_compose(["variant=hinge_pi_safe_random", "opp=static"]), resolve=True)
+    assert control["demo"].pop("planner") == "safe_random" and pi["demo"].pop("planner") == "uct"
+    control.pop("hydra"), pi.pop("hydra")  # the variant's name in hydra's runtime choices
+    assert control == pi  # the control differs from hinge_pi_r75 only in its labeller
 
 
 def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():

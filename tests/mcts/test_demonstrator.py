@@ -204,6 +204,45 @@ def test_acting_learner_plays_the_actor_and_keeps_the_planner_move_as_the_label(
         UCTDemonstrator(rollouts=10, actor=ConstantActor(4), acting="nobody")
 
 
+def test_safe_random_planner_draws_uniformly_among_the_safe_actions():
+    from test_danger import board
+
+    from pomrl.agents.memory import MEMORY_SIZE
+    from pomrl.agents.safe_random import safe_action_mask_batch
+
+    unsafe = [board(flames=[(3, 4), (2, 3)]), board(bombs=[(3, 5, 2, 3)]), board(me=(0, 0), flames=[(0, 1)])]
+    states = np.concatenate([np.stack(unsafe + [board()]), _states(16)])
+    seats = torch.cat([torch.zeros(4, dtype=torch.int64), torch.arange(16) % 2])
+    td = TensorDict({"state": torch.from_numpy(states), "seat": seats}, batch_size=[20])
+    mask = np.zeros((20, 6), dtype=np.bool_)
+    safe_action_mask_batch(td["state"].numpy(), td["seat"].numpy(), np.zeros(MEMORY_SIZE, dtype=np.int16), mask)
+    assert not mask.all()  # the boards include unsafe actions, so the draw is constrained
+    demo = UCTDemonstrator(rollouts=30, seed=3, planner="safe_random")
+    counts = np.zeros((20, 6))
+    for _ in range(300):
+        out = demo(td.clone())
+        a = out["action"].numpy()
+        assert mask[np.arange(20), a].all() and torch.equal(out["expert_action"], out["action"])
+        counts[np.arange(20), a] += 1
+    # every safe action is drawn, about uniformly; the visits are that uniform distribution; no search was run
+    assert np.array_equal(counts > 0, mask)
+    share = counts / counts.sum(axis=1, keepdims=True)
+    uniform = mask / mask.sum(axis=1, keepdims=True)
+    assert np.abs(share - uniform).max() < 0.12
+    assert np.allclose(out["mcts_visits"].numpy(), uniform) and torch.all(out["mcts_values"] == 0)
+    assert torch.all(out["mcts_rollouts"] == 0) and out["planner_step"].all()
+    # one seed, one stream of draws; the learner acts and the draw is only the label under acting=learner
+    first = UCTDemonstrator(rollouts=30, seed=3, planner="safe_random")(td.clone())["action"]
+    again = UCTDemonstrator(rollouts=30, seed=3, planner="safe_random")(td.clone())["action"]
+    other = UCTDemonstrator(rollouts=30, seed=4, planner="safe_random")(td.clone())["action"]
+    assert torch.equal(first, again) and not torch.equal(first, other)
+    dagger = UCTDemonstrator(rollouts=30, seed=3, actor=ConstantActor(4), acting="learner", planner="safe_random")
+    out = dagger(td.clone())
+    assert torch.all(out["action"] == 4) and torch.equal(out["expert_action"], first)
+    with pytest.raises(ValueError, match="planner"):
+        UCTDemonstrator(rollouts=10, planner="oracle")
+
+
 def test_adaptive_budget_gives_dangerous_games_more_rollouts():
     td, danger = _mixed_td()
     demo = UCTDemonstrator(rollouts=20, seed=1, budget="adaptive", adaptive_ratio=3.0)

@@ -191,13 +191,13 @@ def test_a_run_saved_with_the_plain_loop_resumes_under_the_collector_default():
     assert config_differences(old, cfg) == ["algo.lr"]
 
 
-def test_a_run_saved_before_init_and_env_danger_planes_resumes():
+def test_a_run_saved_before_init_env_danger_planes_and_demo_planner_resumes():
     from pomrl.a3c.config import upgrade_saved_config
 
     cfg = compose_cfg()
     old = copy.deepcopy(cfg)
-    del old["init"], old["env"]["danger_planes"]
-    assert config_differences(old, cfg) == ["env.danger_planes", "init"]
+    del old["init"], old["env"]["danger_planes"], old["demo"]["planner"]
+    assert config_differences(old, cfg) == ["demo.planner", "env.danger_planes", "init"]
     assert config_differences(upgrade_saved_config(old), cfg) == []
     assert "danger_planes" not in old["env"]  # the saved config itself is left as it was
 

@@ -43,6 +43,7 @@ def test_defaults_are_the_papers_and_bad_values_are_one_line_errors():
     for overrides, message in [
         (["demo.trigger=sometimes"], "demo.trigger must be one of always | danger"),
         (["demo.acting=teacher"], "demo.acting must be one of planner | learner"),
+        (["demo.planner=oracle"], "demo.planner must be one of uct | safe_random"),
         (["demo.budget=lots"], "demo.budget must be one of fixed | adaptive"),
         (["demo.adaptive_ratio=0.5"], "demo.adaptive_ratio must be >= 1"),
         (["demo.action_filter=maybe"], "demo.action_filter must be one of none | safe"),

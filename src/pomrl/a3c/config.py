@@ -35,6 +35,7 @@ RESUME_MUTABLE = {
 }
 #: algo keys added after runs were saved, at the values that meant what an older run did (upgrade_saved_config)
 ALGO_KEYS_ADDED = {"reuse_acting_graph": False, "critic_warmup_frames": 0}
+DEMO_KEYS_ADDED = {"planner": "uct"}
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")
@@ -353,17 +354,18 @@ def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
-    """The research options of issues 11-12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.budget``
-    (+ ``adaptive_ratio``), ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``,
+    """The research options of issues 11-12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.planner``,
+    ``demo.budget`` (+ ``adaptive_ratio``), ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``,
     ``opp_model_steps``), and ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take
     the paper's values)."""
-    from ..mcts.demonstrator import ACTINGS, BUDGETS, TRIGGERS
+    from ..mcts.demonstrator import ACTINGS, BUDGETS, PLANNERS, TRIGGERS
     from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS
 
     demo = cfg["demo"]
     for key, choices, default in (
         ("trigger", TRIGGERS, "always"),
         ("acting", ACTINGS, "planner"),
+        ("planner", PLANNERS, "uct"),
         ("budget", BUDGETS, "fixed"),
         ("action_filter", ACTION_FILTERS, "none"),
         ("opponent_model", tuple(OPPONENT_MODELS), "random"),
@@ -404,8 +406,8 @@ def config_differences(
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
     added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
-    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``),
-    so a run saved before a rename or an addition resumes."""
+    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``;
+    ``demo.planner: uct``), so a run saved before a rename or an addition resumes."""
     saved = dict(saved)
     saved.setdefault("init", None)
     env = saved.get("env")
@@ -420,6 +422,9 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
         saved["algo"] = algo
     if isinstance(algo, Mapping) and any(key not in algo for key in ALGO_KEYS_ADDED):
         saved["algo"] = {**ALGO_KEYS_ADDED, **algo}
+    demo = saved.get("demo")
+    if isinstance(demo, Mapping) and any(key not in demo for key in DEMO_KEYS_ADDED):
+        saved["demo"] = {**DEMO_KEYS_ADDED, **demo}
     return saved
 
 

@@ -42,7 +42,8 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
     """The demonstrator workers' behaviour policy: a :class:`pomrl.mcts.UCTDemonstrator` with ``cfg.demo``'s
     rollouts, depth and c. With ``demo.rollout_policy: network`` (the paper's PI-A3C-NN) its rollouts are
     biased by the worker's local policy head (which follows the global weights). The research options
-    (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``, ``demo.acting``)
+    (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``, ``demo.acting``,
+    ``demo.planner``)
     pass through; under ``trigger: danger`` the worker's own policy (the fast acting path) acts on the quiet games,
     under ``acting: learner`` on every game (the planner's move is then the label only)."""
     from ..mcts import UCTDemonstrator
@@ -79,4 +80,5 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         opp_model_lr=float(demo.get("opp_model_lr", 1e-2)),
         opp_model_steps=int(demo.get("opp_model_steps", 4)),
         acting=acting,
+        planner=demo.get("planner", "uct"),
     )

@@ -10,6 +10,11 @@ logits / log-probs are there for the imitation loss and for logging), keeps the 
 ``actor_action``, and then overwrites ``action`` with the planner's move (except with ``acting="learner"``, where
 the actor's action is played and the planner's move is only ``expert_action``).
 
+A control without search (``planner="safe_random"``): the move is a uniform draw among the actions the safe filter
+keeps (:func:`pomrl.agents.safe_random.safe_action_mask_batch`, the UCT root filter's set), one numpy draw per game
+from the demonstrator's seed; ``mcts_visits`` is then that uniform distribution, ``mcts_values`` and
+``mcts_rollouts`` are 0. It asks whether a planner's labels give more than "any safe action, bombing included".
+
 Network-biased rollouts (PI-A3C-NN): ``rollout_policy`` is a callable ``(states [n, S] int16, seats [n] int64) ->
 probs [n, 6]`` (numpy or torch). The search calls it once per iteration on the batch of leaf states just expanded
 (one call with up to ``B`` states), and the searcher's actions in that iteration's rollout are drawn from those
@@ -27,6 +32,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from ..agents.memory import MEMORY_SIZE
+from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_AMMO, A_BLAST, A_KICK, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS
 from .budget import AdaptiveBudget
 from .danger import is_danger_batch
@@ -36,6 +43,7 @@ OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values", "planner_st
 TRIGGERS = ("always", "danger")
 BUDGETS = ("fixed", "adaptive")
 ACTINGS = ("planner", "learner")
+PLANNERS = ("uct", "safe_random")
 
 
 class UCTDemonstrator(TensorDictModuleBase):
@@ -53,7 +61,8 @@ class UCTDemonstrator(TensorDictModuleBase):
     actions), ``opp_model_lr`` / ``opp_model_steps`` (the learned opponent model's Adam learning rate and steps per
     window), ``acting`` (``planner``: the planner's move is played, the paper; ``learner``: the ``actor``'s
     sampled action is played on every game and the planner's move is only the label, DAgger's way of putting the
-    labels on the states the learner itself visits; ``expert_action`` stays the planner's move).
+    labels on the states the learner itself visits; ``expert_action`` stays the planner's move), ``planner``
+    (``uct``: the search, the paper; ``safe_random``: the control of the module docstring, no search).
 
     Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
     each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the
@@ -79,8 +88,11 @@ class UCTDemonstrator(TensorDictModuleBase):
         opp_model_lr: float = 1e-2,
         opp_model_steps: int = 4,
         acting: str = "planner",
+        planner: str = "uct",
     ):
         super().__init__()
+        if planner not in PLANNERS:
+            raise ValueError(f"planner: expected one of {list(PLANNERS)}, got {planner!r}")
         if acting not in ACTINGS:
             raise ValueError(f"acting: expected one of {list(ACTINGS)}, got {acting!r}")
         if acting == "learner" and actor is None:
@@ -91,7 +103,9 @@ class UCTDemonstrator(TensorDictModuleBase):
             raise ValueError(f"budget: expected one of {list(BUDGETS)}, got {budget!r}")
         if trigger == "danger" and actor is None:
             raise ValueError("trigger=danger needs an actor: the policy that acts on the quiet games")
-        self.trigger, self.budget, self.acting = trigger, budget, acting
+        self.trigger, self.budget, self.acting, self.planner = trigger, budget, acting, planner
+        self._safe_mem = np.zeros(MEMORY_SIZE, dtype=np.int16)
+        self._safe_rng = np.random.default_rng(seed)
         self.controller = AdaptiveBudget(rollouts, adaptive_ratio) if budget == "adaptive" else None
         self.learner = None
         if "learned" in (opponent, rollout_opponent):
@@ -140,7 +154,9 @@ class UCTDemonstrator(TensorDictModuleBase):
         if self.controller is not None:
             budgets = self.controller.budgets(danger[planner])
         rollouts = np.zeros(n, dtype=np.int64)
-        if planner.all():
+        if self.planner == "safe_random":
+            actions, visits, values = self._safe_random(states, seats, planner)
+        elif planner.all():
             actions, visits, values = self.search.search(states, seats, budgets=budgets)
             rollouts[:] = self.search.rollouts if budgets is None else budgets
         else:
@@ -168,6 +184,17 @@ class UCTDemonstrator(TensorDictModuleBase):
         td.set("planner_step", step)
         td.set("mcts_rollouts", torch.from_numpy(rollouts).to(device).reshape(shape))
         return td
+
+    def _safe_random(self, states: np.ndarray, seats: np.ndarray, planner: np.ndarray):
+        """The ``planner="safe_random"`` move of every game: a uniform draw among its safe actions (rows outside
+        ``planner`` get zero visits; their action is replaced by the actor's)."""
+        n = states.shape[0]
+        mask = np.zeros((n, NUM_ACTIONS), dtype=np.bool_)
+        safe_action_mask_batch(states, seats, self._safe_mem, mask)
+        draws = np.where(mask, self._safe_rng.random((n, NUM_ACTIONS)), -1.0)
+        actions = draws.argmax(axis=1).astype(np.int64)
+        visits = (mask / mask.sum(axis=1, keepdims=True)).astype(np.float32) * planner[:, None]
+        return actions, visits, np.zeros((n, NUM_ACTIONS), dtype=np.float32)
 
     def window_keys(self) -> tuple[list[str], list[str]]:
         """The root and ``next`` keys a worker's window must keep for :meth:`window_logs`."""

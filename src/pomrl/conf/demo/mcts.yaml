@@ -8,6 +8,7 @@ opponent_model: random  # how the opponent moves inside the search: random (pape
 # research options (issue 12, docs/mcts.md "Research options"); the first choice is the paper's behaviour
 trigger: always         # always (paper: the planner acts on every step) | danger (only where a bomb, flames or the opponent can reach the learner; the worker's policy elsewhere)
 acting: planner         # planner (paper: the planner's move is played) | learner (the worker's policy plays every step, the planner's move is the imitation label: DAgger)
+planner: uct            # uct (paper: the search) | safe_random (a control without search: a uniform draw among the safe filter's actions)
 budget: fixed           # fixed (paper: `rollouts` per move) | adaptive (dangerous states get adaptive_ratio x the rollouts of quiet ones; mean per move = rollouts)
 adaptive_ratio: 4.0     # budget=adaptive: rollouts of a dangerous move / rollouts of a quiet one (>= 1; 1 = fixed)
 action_filter: none     # none (paper) | safe (the root of the search keeps only the actions safe_random's check does not prove fatal)

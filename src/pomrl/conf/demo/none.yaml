@@ -7,6 +7,7 @@ rollout_policy: random  # unused without a demonstrator
 opponent_model: random  # unused without a demonstrator
 trigger: always         # unused without a demonstrator
 acting: planner         # unused without a demonstrator
+planner: uct            # unused without a demonstrator
 budget: fixed           # unused without a demonstrator
 adaptive_ratio: 4.0     # unused without a demonstrator
 action_filter: none     # unused without a demonstrator
