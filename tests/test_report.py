@@ -76,6 +76,11 @@ def test_rows_per_seed_and_mean(tmp_path, capsys):
     assert len(table) == 6 and len({line.count("|") for line in table}) == 1  # header, rule, 4 rows: same columns
     saved = list(csv.DictReader(open(tmp_path / "plots" / "report.csv")))
     assert len(saved) == 4 and saved[0]["sample_wlt"] == "40/140/20"
+    # at equal frames: 1000 frames per row, so 0.002 M frames = row 2 and 0.0035 M = row 3 (the first on a tie)
+    by_frames = report_rows(tmp_path, [0.002, 0.0035], by="frames")
+    assert by_frames[0]["train/reward_mean@0.002"] == -0.6 and by_frames[0]["train/reward_mean@0.0035"] == -0.4
+    main([f"run={tmp_path}", "at=0.002", "by=frames"])
+    assert "train/reward_mean at 0.002 M frames" in capsys.readouterr().out
 
 
 def test_bad_arguments_give_one_line_errors(tmp_path):
@@ -85,6 +90,10 @@ def test_bad_arguments_give_one_line_errors(tmp_path):
         main([f"run={tmp_path}", "at=one"])
     with pytest.raises(SystemExit, match="no metrics.csv"):
         main([f"run={tmp_path}", "at=1"])
+    with pytest.raises(SystemExit, match=r"by must be minutes \| frames, got .hours."):
+        main([f"run={tmp_path}", "at=1", "by=hours"])
+    with pytest.raises(SystemExit, match="at must be millions of frames"):
+        main([f"run={tmp_path}", "at=x", "by=frames"])
     with pytest.raises(SystemExit, match="unknown argument"):
         main([f"run={tmp_path}", "at=1", "colour=red"])
     write_run(tmp_path / "run", [-1.0, -1.0])

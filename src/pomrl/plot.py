@@ -60,19 +60,22 @@ def read_runs(root: Path, found: dict[str, list[Path]] | None = None) -> dict[st
     return {label: [read_csv(f) for f in files] for label, files in found.items()}
 
 
-def at_minutes(tables: list[dict[str, np.ndarray]], metric: str, minutes: list[float]) -> np.ndarray:
-    """(seeds, marks) array: each seed's ``metric`` on its logged row (``metric`` not empty) whose ``wall_s`` is
-    nearest each of ``minutes`` (the first such row on a tie); NaN for a seed without that column."""
-    out = np.full((len(tables), len(minutes)), np.nan)
+def at_marks(
+    tables: list[dict[str, np.ndarray]], metric: str, marks: list[float], axis: str = "wall_s", scale: float = 60.0
+) -> np.ndarray:
+    """(seeds, marks) array: each seed's ``metric`` on its logged row (``metric`` not empty) whose ``axis`` column is
+    nearest each ``mark * scale`` (the first such row on a tie): minutes of wall time by default, millions of frames
+    with ``axis="frames", scale=1e6``; NaN for a seed without that column."""
+    out = np.full((len(tables), len(marks)), np.nan)
     for i, d in enumerate(tables):
-        if metric not in d or "wall_s" not in d:
+        if metric not in d or axis not in d:
             continue
-        ok = np.isfinite(d[metric]) & np.isfinite(d["wall_s"])
+        ok = np.isfinite(d[metric]) & np.isfinite(d[axis])
         if not ok.any():
             continue
-        wall, vals = d["wall_s"][ok], d[metric][ok]
-        for j, m in enumerate(minutes):
-            out[i, j] = vals[int(np.argmin(np.abs(wall - 60.0 * m)))]
+        x, vals = d[axis][ok], d[metric][ok]
+        for j, m in enumerate(marks):
+            out[i, j] = vals[int(np.argmin(np.abs(x - scale * m)))]
     return out
 
 
@@ -221,14 +224,15 @@ def parse_key_values(argv: list[str], opts: dict, prog: str, usage: str) -> dict
     return opts
 
 
-def parse_minutes(text: str, prog: str) -> list[float]:
-    """``at=1,5,10``: minutes of wall time >= 0, comma-separated; a one-line error naming ``prog`` otherwise."""
+def parse_minutes(text: str, prog: str, unit: str = "minutes") -> list[float]:
+    """``at=1,5,10``: minutes of wall time (or another ``unit``) >= 0, comma-separated; a one-line error naming
+    ``prog`` otherwise."""
     try:
         minutes = [float(m) for m in text.split(",")]
     except ValueError:
         minutes = []
     if not minutes or any(not np.isfinite(m) or m < 0 for m in minutes):
-        sys.exit(f"{prog}: at must be minutes >= 0, comma-separated (e.g. at=1,5,10), got {text!r}")
+        sys.exit(f"{prog}: at must be {unit} >= 0, comma-separated (e.g. at=1,5,10), got {text!r}")
     return minutes
 
 
@@ -261,14 +265,14 @@ def print_at_table(
     minutes: list[float],
     out: Path,
 ) -> None:
-    """Print, and write as ``out/at.csv``, :func:`at_minutes` of every seed of every variant of ``runs`` (its
+    """Print, and write as ``out/at.csv``, :func:`at_marks` (minutes) of every seed of every variant of ``runs`` (its
     :func:`read_runs` of ``found``; each seed named by its folder) and each variant's mean +- sd (n - 1) over seeds."""
     marks = [f"{m:g}" for m in minutes]
     print(f"| variant | seed | {metric} at {' / '.join(marks)} min |")
     print("|---|---|---|")
     rows = []
     for label, tables in runs.items():
-        vals = at_minutes(tables, metric, minutes)
+        vals = at_marks(tables, metric, minutes)
         for f, v in zip(found[label], vals):
             rows.append({"variant": label, "seed": f.parent.name, **dict(zip(marks, v))})
             print(f"| {label} | {f.parent.name} | {' '.join(f'{x:+.2f}' for x in v)} |")

@@ -3,7 +3,8 @@ report RUN=... ARGS=...``).
 
 For every run under ``run`` (a folder holding ``metrics.csv``; seeds grouped as :mod:`pomrl.plot` groups them) it
 prints one Markdown row: the frames of the model-free and demonstrator workers at the run's last training row,
-each ``columns`` value at the minute marks ``at`` (the logged row nearest each mark, :func:`pomrl.plot.at_minutes`),
+each ``columns`` value at the minute marks ``at`` (the logged row nearest each mark, :func:`pomrl.plot.at_marks`;
+with ``by=frames`` the marks are millions of frames, all workers, so that variants compare at equal frames),
 the policy's bomb rate on the last row, and the end-of-run evaluation from the run's ``eval.json`` (mean reward
 and W/L/T of the sampled and the greedy policy; ``-`` where the run has none). Each variant with two or more seeds
 gets a row of means +- sd (n - 1) over its seeds. The rows are also written as ``report.csv`` into ``out``.
@@ -18,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .plot import at_minutes, find_runs, parse_key_values, parse_minutes, read_runs, sample_sd
+from .plot import at_marks, find_runs, parse_key_values, parse_minutes, read_runs, sample_sd
 
 DEFAULT_COLUMNS = ("train/reward_mean", "train/suicide_rate", "train/episode_len")
+#: report's ``by=``: the column the marks ``at`` read, the scale of one mark, and the marks' unit in the header
+AXES = {"minutes": ("wall_s", 60.0, "min"), "frames": ("frames", 1e6, "M frames")}
 EVAL_MODES = ("sample", "greedy")
 
 
@@ -55,15 +58,17 @@ def _eval(run_dir: Path) -> dict[str, dict]:
     return {m: data[m] for m in EVAL_MODES if isinstance(data.get(m), dict)}
 
 
-def report_rows(root: Path, minutes: list[float], columns=DEFAULT_COLUMNS) -> list[dict]:
+def report_rows(root: Path, minutes: list[float], columns=DEFAULT_COLUMNS, by: str = "minutes") -> list[dict]:
     """One dict per run under ``root`` (``variant``, ``seed``, ``frames_train``, ``frames_demo``, each
-    ``<column>@<minute>``, ``bomb_rate``, ``<mode>_reward`` / ``<mode>_wlt``), then a ``seed = "mean +- sd"`` row
-    per variant with two or more seeds (its numeric entries are (mean, sd) pairs)."""
+    ``<column>@<mark>``, ``bomb_rate``, ``<mode>_reward`` / ``<mode>_wlt``), then a ``seed = "mean +- sd"`` row
+    per variant with two or more seeds (its numeric entries are (mean, sd) pairs). ``by``: the marks are minutes
+    of wall time (``minutes``) or millions of frames (``frames``), :data:`AXES`."""
+    axis, scale, _ = AXES[by]
     found = find_runs(root)
     runs = read_runs(root, found)
     rows = []
     for label, tables in runs.items():
-        at = {c: at_minutes(tables, c, minutes) for c in columns}
+        at = {c: at_marks(tables, c, minutes, axis, scale) for c in columns}
         mine = []
         for i, (f, d) in enumerate(zip(found[label], tables)):
             row = {
@@ -92,10 +97,10 @@ def report_rows(root: Path, minutes: list[float], columns=DEFAULT_COLUMNS) -> li
     return rows
 
 
-def markdown(rows: list[dict], minutes: list[float], columns=DEFAULT_COLUMNS) -> list[str]:
+def markdown(rows: list[dict], minutes: list[float], columns=DEFAULT_COLUMNS, by: str = "minutes") -> list[str]:
     """The rows as a Markdown table in the layout of docs/results.md."""
     marks = " / ".join(f"{m:g}" for m in minutes)
-    head = [f"{c} at {marks} min" for c in columns]
+    head = [f"{c} at {marks} {AXES[by][2]}" for c in columns]
     lines = [
         "| variant | seed | frames, model-free + demonstrator | "
         + " | ".join(head)
@@ -126,21 +131,26 @@ def markdown(rows: list[dict], minutes: list[float], columns=DEFAULT_COLUMNS) ->
     return lines
 
 
-USAGE = """usage: python -m pomrl.report run=DIR at=MINUTES [columns=COL,COL,...] [out=DIR]
+USAGE = """usage: python -m pomrl.report run=DIR at=MARKS [by=minutes|frames] [columns=COL,COL,...] [out=DIR]
 
   run      a sweep directory (multirun/..., docs/runs/...) holding */metrics.csv (required)
-  at       minutes of wall time, comma-separated (required, e.g. at=1,2,5,8,10)
+  at       the marks, comma-separated (required): minutes of wall time (e.g. at=1,2,5,8,10), or with by=frames
+           millions of frames, all workers (e.g. at=1,2,3)
+  by       minutes (default) | frames: compare the runs at equal wall time or at equal frames
   columns  metrics.csv columns to show at those minutes (default train/reward_mean,train/suicide_rate,
            train/episode_len)
   out      where report.csv goes (default RUN/plots)"""
 
 
 def parse_args(argv: list[str]) -> dict:
-    opts = {"run": None, "at": None, "columns": ",".join(DEFAULT_COLUMNS), "out": None}
+    opts = {"run": None, "at": None, "by": "minutes", "columns": ",".join(DEFAULT_COLUMNS), "out": None}
     parse_key_values(argv, opts, "report", USAGE)
     if not opts["run"] or not opts["at"]:
         sys.exit("report: run=DIR and at=MINUTES are required (e.g. run=docs/runs/fig3b_paper at=1,5,10)")
-    opts["at"] = parse_minutes(opts["at"], "report")
+    if opts["by"] not in AXES:
+        sys.exit(f"report: by must be {' | '.join(AXES)}, got {opts['by']!r}")
+    unit = "minutes" if opts["by"] == "minutes" else "millions of frames"
+    opts["at"] = parse_minutes(opts["at"], "report", unit)
     opts["columns"] = tuple(c for c in opts["columns"].split(",") if c)
     if not opts["columns"]:
         sys.exit("report: columns must name at least one metrics.csv column")
@@ -153,12 +163,12 @@ def main(argv: list[str] | None = None) -> None:
     if not root.is_dir():
         sys.exit(f"report: run: {root} is not a directory")
     try:
-        rows = report_rows(root, o["at"], o["columns"])
+        rows = report_rows(root, o["at"], o["columns"], o["by"])
     except ValueError as e:
         sys.exit(f"report: {e}")
     if not rows:
         sys.exit(f"report: run: no metrics.csv under {root}")
-    print("\n".join(markdown(rows, o["at"], o["columns"])))
+    print("\n".join(markdown(rows, o["at"], o["columns"], o["by"])))
     out = Path(o["out"]) if o["out"] else root / "plots"
     out.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))
