@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from pomrl.report import main, report_rows
@@ -79,6 +80,9 @@ def test_rows_per_seed_and_mean(tmp_path, capsys):
     # at equal frames: 1000 frames per row, so 0.002 M frames = row 2 and 0.0035 M = row 3 (the first on a tie)
     by_frames = report_rows(tmp_path, [0.002, 0.0035], by="frames")
     assert by_frames[0]["train/reward_mean@0.002"] == -0.6 and by_frames[0]["train/reward_mean@0.0035"] == -0.4
+    # past the run's last row (4000 frames) by more than one logging gap: not reached, so no value
+    beyond = report_rows(tmp_path, [0.0045, 0.006], by="frames")[0]
+    assert beyond["train/reward_mean@0.0045"] == -0.2 and np.isnan(beyond["train/reward_mean@0.006"])
     main([f"run={tmp_path}", "at=0.002", "by=frames"])
     assert "train/reward_mean at 0.002 M frames" in capsys.readouterr().out
 

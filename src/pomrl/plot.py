@@ -65,7 +65,8 @@ def at_marks(
 ) -> np.ndarray:
     """(seeds, marks) array: each seed's ``metric`` on its logged row (``metric`` not empty) whose ``axis`` column is
     nearest each ``mark * scale`` (the first such row on a tie): minutes of wall time by default, millions of frames
-    with ``axis="frames", scale=1e6``; NaN for a seed without that column."""
+    with ``axis="frames", scale=1e6``; NaN for a seed without that column, and for a mark the run did not reach (past
+    its last logged row by more than its widest gap between logged rows)."""
     out = np.full((len(tables), len(marks)), np.nan)
     for i, d in enumerate(tables):
         if metric not in d or axis not in d:
@@ -74,8 +75,10 @@ def at_marks(
         if not ok.any():
             continue
         x, vals = d[axis][ok], d[metric][ok]
+        reach = x.max() + (np.diff(x).max() if len(x) > 1 else 0.0)
         for j, m in enumerate(marks):
-            out[i, j] = vals[int(np.argmin(np.abs(x - scale * m)))]
+            if scale * m <= reach:
+                out[i, j] = vals[int(np.argmin(np.abs(x - scale * m)))]
     return out
 
 
