@@ -137,7 +137,7 @@ USAGE = """usage: python -m pomrl.report run=DIR at=MARKS [by=minutes|frames] [c
   at       the marks, comma-separated (required): minutes of wall time (e.g. at=1,2,5,8,10), or with by=frames
            millions of frames, all workers (e.g. at=1,2,3)
   by       minutes (default) | frames: compare the runs at equal wall time or at equal frames
-  columns  metrics.csv columns to show at those minutes (default train/reward_mean,train/suicide_rate,
+  columns  metrics.csv columns to show at those marks (default train/reward_mean,train/suicide_rate,
            train/episode_len)
   out      where report.csv goes (default RUN/plots)"""
 
