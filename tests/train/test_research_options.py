@@ -176,3 +176,26 @@ def test_a_learner_acting_demonstrator_window_carries_policy_actions_planner_lab
     loss2, logs2 = a3c_loss(losses, batch, is_demo=True)
     assert logs2["safety"] > 0 and logs2["unsafe_mass"] > 0  # an untrained network does not hold a margin of 10
     assert loss2.item() == pytest.approx(loss.item() - logs["safety"] + logs2["safety"], rel=1e-5)
+
+
+def test_the_safe_random_labeller_reaches_the_window_through_the_variant():
+    """``variant=hinge_pi_safe_random`` (``demo.planner=safe_random``): the factory's demonstrator runs no search,
+    the learner plays, and every label is one of the safe actions of its state; the loss has its imitation term."""
+    cfg = compose_cfg(
+        "variant=hinge_pi_safe_random", "opp=static", "env.num_envs=4", "algo.t_max=6", "model.compute_dtype=float32"
+    )
+    validate_train_config(cfg)
+    env = make_worker_env(cfg, 4, seed=3)
+    model = make_actor_critic(cfg["model"])
+    demo = make_demonstrator(cfg, 5, model)
+    assert demo.planner == "safe_random" and demo.acting == "learner"
+    losses = make_a3c_losses(model, cfg["algo"])
+    root, nxt = step_keys(False, True, safe=True, extra=demo.window_keys())
+    td = env.reset()
+    with torch.no_grad():
+        batch, td = collect_window(env, demo, td, 6, root + ["actor_action"] + [("next", k) for k in nxt])
+    assert torch.equal(batch["action"], batch["actor_action"]) and batch["planner_step"].all()
+    assert torch.all(batch["mcts_rollouts"] == 0)  # no search
+    assert torch.all(batch["safe_mask"].gather(-1, batch["expert_action"].unsqueeze(-1)))
+    loss, logs = a3c_loss(losses, batch, is_demo=True)
+    assert torch.isfinite(loss) and logs["imitation"] > 0
