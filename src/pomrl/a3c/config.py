@@ -33,9 +33,9 @@ RESUME_MUTABLE = {
     "algo.reuse_acting_graph",
     "algo.collect",
 }
-#: algo keys added after runs were saved, at the values that meant what an older run did (upgrade_saved_config)
-ALGO_KEYS_ADDED = {"reuse_acting_graph": False, "critic_warmup_frames": 0}
-DEMO_KEYS_ADDED = {"planner": "uct"}
+#: per group, the keys added after runs were saved, at the values that meant what an older run did
+#: (upgrade_saved_config)
+KEYS_ADDED = {"algo": {"reuse_acting_graph": False, "critic_warmup_frames": 0}, "demo": {"planner": "uct"}}
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")
@@ -420,11 +420,10 @@ def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
         algo = dict(algo)
         algo["collect"] = algo.pop("rollout")
         saved["algo"] = algo
-    if isinstance(algo, Mapping) and any(key not in algo for key in ALGO_KEYS_ADDED):
-        saved["algo"] = {**ALGO_KEYS_ADDED, **algo}
-    demo = saved.get("demo")
-    if isinstance(demo, Mapping) and any(key not in demo for key in DEMO_KEYS_ADDED):
-        saved["demo"] = {**DEMO_KEYS_ADDED, **demo}
+    for group, added in KEYS_ADDED.items():
+        node = saved.get(group)
+        if isinstance(node, Mapping) and any(key not in node for key in added):
+            saved[group] = {**added, **node}
     return saved
 
 
