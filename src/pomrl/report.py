@@ -22,8 +22,9 @@ import numpy as np
 from .plot import at_marks, find_runs, parse_key_values, parse_minutes, read_runs, sample_sd
 
 DEFAULT_COLUMNS = ("train/reward_mean", "train/suicide_rate", "train/episode_len")
-#: report's ``by=``: the column the marks ``at`` read, the scale of one mark, and the marks' unit in the header
-AXES = {"minutes": ("wall_s", 60.0, "min"), "frames": ("frames", 1e6, "M frames")}
+#: report's ``by=``: the column the marks ``at`` read, the scale of one mark, the marks' unit in the header and in
+#: the error for a bad ``at``
+AXES = {"minutes": ("wall_s", 60.0, "min", "minutes"), "frames": ("frames", 1e6, "M frames", "millions of frames")}
 EVAL_MODES = ("sample", "greedy")
 
 
@@ -63,7 +64,7 @@ def report_rows(root: Path, minutes: list[float], columns=DEFAULT_COLUMNS, by: s
     ``<column>@<mark>``, ``bomb_rate``, ``<mode>_reward`` / ``<mode>_wlt``), then a ``seed = "mean +- sd"`` row
     per variant with two or more seeds (its numeric entries are (mean, sd) pairs). ``by``: the marks are minutes
     of wall time (``minutes``) or millions of frames (``frames``), :data:`AXES`."""
-    axis, scale, _ = AXES[by]
+    axis, scale = AXES[by][:2]
     found = find_runs(root)
     runs = read_runs(root, found)
     rows = []
@@ -149,8 +150,7 @@ def parse_args(argv: list[str]) -> dict:
         sys.exit("report: run=DIR and at=MINUTES are required (e.g. run=docs/runs/fig3b_paper at=1,5,10)")
     if opts["by"] not in AXES:
         sys.exit(f"report: by must be {' | '.join(AXES)}, got {opts['by']!r}")
-    unit = "minutes" if opts["by"] == "minutes" else "millions of frames"
-    opts["at"] = parse_minutes(opts["at"], "report", unit)
+    opts["at"] = parse_minutes(opts["at"], "report", AXES[opts["by"]][3])
     opts["columns"] = tuple(c for c in opts["columns"].split(",") if c)
     if not opts["columns"]:
         sys.exit("report: columns must name at least one metrics.csv column")
