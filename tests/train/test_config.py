@@ -272,3 +272,13 @@ def test_a_bare_resume_keeps_the_saved_config_but_the_budgets_and_reporting_it_n
     assert out["opp"]["name"] == "simple" and out["seed"] == 3 and out["env"] == saved["env"]
     assert out["stats_window"] == saved["stats_window"] and out["logger"] == saved["logger"]  # not named
     validate_train_config(out)
+
+
+def test_a_run_saved_before_model_critic_resumes_with_the_papers_shared_trunk():
+    from pomrl.a3c.config import upgrade_saved_config
+
+    cfg = compose_cfg()
+    old = copy.deepcopy(cfg)
+    assert old["model"].pop("critic") == "shared"
+    assert upgrade_saved_config(old)["model"]["critic"] == "shared"
+    assert config_differences(upgrade_saved_config(old), cfg) == []

@@ -173,11 +173,13 @@ def fit_on_batch(losses, batch, params, steps: int, lr: float, is_demo: bool = F
     return logs
 
 
+@pytest.mark.parametrize("critic", ["shared", "separate"])
 @pytest.mark.parametrize("with_truncation", [False, True])
-def test_trunk_once_update_matches_plain_a2c_loss(with_truncation):
-    """Our update (trunk once, values reused) gives the gradients of A2CLoss + TD1 on the full actor/critic."""
+def test_trunk_once_update_matches_plain_a2c_loss(with_truncation, critic):
+    """Our update (trunk once, values reused) gives the gradients of A2CLoss + TD1 on the full actor/critic,
+    with the paper's shared trunk and with a critic of its own (model.critic)."""
     torch.manual_seed(0)
-    model = make_actor_critic({"compute_dtype": "float32"})  # bf16 kernels round differently per batch size
+    model = make_actor_critic({"compute_dtype": "float32", "critic": critic})  # bf16 rounds per batch size
     batch = random_window()
     if not with_truncation:
         batch["next", "done"] = batch["next", "terminated"].clone()
@@ -226,6 +228,32 @@ def test_demo_update_adds_imitation_and_flag_drops_a3c_terms():
     # imitation alone pushes the policy towards the planner's actions
     lg = fit_on_batch(only_pi, batch, model.parameters(), steps=40, lr=1e-3, is_demo=True)
     assert lg["imitation"] < logs["imitation"] * 0.5
+
+
+def test_a_separate_critic_shares_no_parameter_with_the_policy_and_no_gradient_crosses():
+    """model.critic=separate: the critic's loss moves only the value operator's own trunk and head, and the
+    policy, entropy and imitation terms move none of them; the paper's shared trunk gets both."""
+    torch.manual_seed(0)
+    model = make_actor_critic({"compute_dtype": "float32", "critic": "separate"})
+    critic = {id(p) for p in model.get_value_head().parameters()}
+    policy = {id(p) for p in model.get_policy_operator().parameters()}
+    assert not critic & policy and critic | policy == {id(p) for p in model.parameters()}
+    assert len(critic) == len(policy)  # the same trunk layers, one output row against six
+    batch = random_window()
+    critic_alone, no_critic = {"policy_coeff": 0.0, "entropy_coeff": 0.0}, {"value_coeff": 0.0}
+    for opts, is_demo, moved in ((critic_alone, False, critic), (no_critic, True, policy)):  # demo: + imitation
+        model.zero_grad(set_to_none=True)
+        loss, _ = a3c_loss(make_a3c_losses(model, opts), batch, is_demo=is_demo)
+        loss.backward()
+        got = {id(p) for p in model.parameters() if p.grad is not None and p.grad.abs().sum() > 0}
+        assert got == moved
+    shared = make_actor_critic({"compute_dtype": "float32"})
+    shared.zero_grad(set_to_none=True)
+    loss, _ = a3c_loss(make_a3c_losses(shared, critic_alone), batch, is_demo=False)
+    loss.backward()
+    assert shared.module[0].module.layers[-2].weight.grad.abs().sum() > 0  # the critic trains the paper's trunk
+    with pytest.raises(ValueError, match="model.critic must be one of"):
+        make_actor_critic({"critic": "twin"})
 
 
 @pytest.mark.parametrize("is_demo", [False, True])

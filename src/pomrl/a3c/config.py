@@ -35,7 +35,11 @@ RESUME_MUTABLE = {
 }
 #: per group, the keys added after runs were saved, at the values that meant what an older run did
 #: (upgrade_saved_config)
-KEYS_ADDED = {"algo": {"reuse_acting_graph": False, "critic_warmup_frames": 0}, "demo": {"planner": "uct"}}
+KEYS_ADDED = {
+    "algo": {"reuse_acting_graph": False, "critic_warmup_frames": 0},
+    "demo": {"planner": "uct"},
+    "model": {"critic": "shared"},
+}
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")

@@ -250,7 +250,8 @@ class Metrics:
 def layer_parameters(model) -> dict[str, list]:
     """The parameters of each layer of a :func:`pomrl.models.make_actor_critic` network, named from its modules:
     ``conv1..convN`` (the trunk's convolutions, in order), ``dense`` (the trunk's linear layer), ``policy`` and
-    ``value`` (the heads' linear layers)."""
+    ``value`` (the heads' linear layers; with ``model.critic: separate`` the value head's are its own trunk's dense
+    layer and its output)."""
     from torch import nn
 
     trunk = model.module[0]

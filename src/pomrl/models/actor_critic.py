@@ -44,8 +44,12 @@ MODEL_DEFAULTS = {
     "safety_net": False,
     "safety_threshold": 0.5,
     "danger_planes": 0,
+    "critic": "shared",
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
+#: ``model.critic``: shared (the paper: the value head reads the policy's trunk) | separate (the critic has a trunk
+#: of its own, the same layers, reading the observation: no other loss moves its features)
+CRITICS = ("shared", "separate")
 #: ``model.action_filter``: none (paper) | safe (the simulator's safe-action mask, env ``safe_mask``) | learned
 #: (the model's own :class:`SafetyNet` predicts that mask; for acting only, e.g. evaluation)
 ACTION_FILTERS = ("none", "safe", "learned")
@@ -110,6 +114,8 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     k = opts["danger_planes"]
     if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= DANGER_PLANES_MAX:
         raise ValueError(f"model.danger_planes must be an integer in 0..{DANGER_PLANES_MAX}, got {k!r}")
+    if opts["critic"] not in CRITICS:
+        raise ValueError(f"model.critic must be one of {list(CRITICS)}, got {opts['critic']!r}")
     t = opts["safety_threshold"]
     if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t < 1.0:
         raise ValueError(f"model.safety_threshold must be a number in (0, 1), got {t!r}")
@@ -242,6 +248,22 @@ class Trunk(nn.Module):
         return y.float()
 
 
+def make_trunk(opts: Mapping[str, Any], planes: int) -> Trunk:
+    """The paper's trunk for the options ``opts`` (:func:`model_options`) on ``planes`` input planes: ``conv_layers``
+    convolutions of ``channels`` filters, then a dense layer of ``hidden`` units (observation -> hidden)."""
+    act = ACTIVATIONS[opts["activation"]]
+    conv = ConvNet(
+        in_features=planes,
+        num_cells=[opts["channels"]] * opts["conv_layers"],
+        kernel_sizes=opts["kernel_size"],
+        strides=1,
+        paddings=opts["kernel_size"] // 2,
+        activation_class=act,
+    )
+    layers = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
+    return Trunk(layers, resolve_compute_dtype(opts["compute_dtype"]))
+
+
 def make_actor_critic(
     cfg: Mapping[str, Any] | None = None, *, observation_spec: Any = None, action_spec: Any = None
 ) -> ActorValueOperator:
@@ -259,27 +281,21 @@ def make_actor_critic(
     (:class:`pomrl.checkpoint.CheckpointPolicy`) mask it with :func:`learned_safe_mask`.
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
     parameters are float32 either way, so checkpoints move freely between the two.
+    ``critic: separate`` gives the value head a trunk of its own (the same layers, on ``observation``), so the
+    critic's features are its own (the policy, imitation and safety terms never reach them, and the critic's loss
+    never reaches the policy's trunk); the paper's is ``shared``. Acting runs only the policy's trunk either way.
     ``observation_spec`` / ``action_spec``: an env's specs (``env.observation_spec``, ``env.action_spec``), which
     size the input planes and the action count (policy head, safety net, the actor's spec) where given
     (:func:`spec_sizes`; a spec that disagrees with ``cfg``, e.g. its ``danger_planes``, raises ValueError); without
     them the config's sizes (28 + ``danger_planes`` planes, 6 actions), as checkpoint loading builds the network.
 
     Use ``.get_policy_operator()`` / ``.get_value_operator()`` for the full actor / critic and
-    ``.get_policy_head()`` / ``.get_value_head()`` for the heads that read ``hidden``.
+    ``.get_policy_head()`` / ``.get_value_head()`` for the heads that read ``hidden`` (with ``critic: separate``
+    the value head reads ``observation``).
     """
     opts = model_options(cfg)
     planes, actions = spec_sizes(opts, observation_spec, action_spec)
-    act = ACTIVATIONS[opts["activation"]]
-    conv = ConvNet(
-        in_features=planes,
-        num_cells=[opts["channels"]] * opts["conv_layers"],
-        kernel_sizes=opts["kernel_size"],
-        strides=1,
-        paddings=opts["kernel_size"] // 2,
-        activation_class=act,
-    )
-    layers = nn.Sequential(ChannelsLast(), conv, nn.Linear(opts["channels"] * BOARD * BOARD, opts["hidden"]), act())
-    trunk = Trunk(layers, resolve_compute_dtype(opts["compute_dtype"]))
+    trunk = make_trunk(opts, planes)
     common = TensorDictModule(trunk, in_keys=["observation"], out_keys=["hidden"])
     logits = TensorDictModule(nn.Linear(opts["hidden"], actions), in_keys=["hidden"], out_keys=["logits"])
     if opts["action_filter"] == "safe":
@@ -300,7 +316,11 @@ def make_actor_critic(
         default_interaction_type=InteractionType.RANDOM,
         return_log_prob=False,
     )
-    value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
+    if opts["critic"] == "separate":  # its own trunk on the observation; the policy's losses never reach it
+        critic = nn.Sequential(make_trunk(opts, planes), nn.Linear(opts["hidden"], 1))
+        value_head = ValueOperator(critic, in_keys=["observation"])
+    else:
+        value_head = ValueOperator(nn.Linear(opts["hidden"], 1), in_keys=["hidden"])
     model = ActorValueOperator(common, policy_head, value_head)
     if opts["safety_net"]:  # a submodule of its own: in parameters() and state_dict(), never in the forward
         net = SafetyNet(planes=planes, actions=actions)

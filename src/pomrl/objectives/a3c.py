@@ -10,7 +10,9 @@ The shared trunk runs **once** per update: :func:`a3c_loss` writes ``hidden`` (w
 and the losses are built on the heads that read ``hidden``; with ``algo.reuse_acting_graph`` a model-free worker
 passes the acting pass's ``hidden`` (its graph kept) and the loss runs no trunk pass of its own. ``A2CLoss`` on
 the full actor and critic would run the trunk twice for the loss and twice more for the estimator
-(``tests/train/test_losses.py`` checks that both give the same gradients). The values at ``t+1`` come from the
+(``tests/train/test_losses.py`` checks that both give the same gradients). With ``model.critic: separate`` the value
+head reads ``observation`` through a trunk of its own (:func:`state_values`), so the critic's loss and the
+policy's terms share no parameters. The values at ``t+1`` come from the
 same forward pass (the window's next step), so only the window's last next-observation (and next-observations of
 truncated steps, whose next state is not the following row) cost an extra no-grad trunk pass.
 """
@@ -157,11 +159,19 @@ def next_state_values(losses: A3CLosses, batch: TensorDictBase, values: torch.Te
     next_values = torch.where(done & terminated, torch.zeros_like(next_values), next_values)
     rows = need.squeeze(-1)
     if rows.any():
-        nxt = batch.get("next")[rows].select(*losses.trunk.in_keys).copy()
         with torch.no_grad():
-            nxt = losses.value_head(losses.trunk(nxt))
-        next_values[rows] = nxt.get("state_value")
+            next_values[rows] = state_values(losses, batch.get("next")[rows])
     return next_values.detach()
+
+
+def state_values(losses: A3CLosses, td: TensorDictBase) -> torch.Tensor:
+    """The critic's ``V(s)`` on ``td`` (``[..., 1]``), from its ``hidden`` where the value head reads the shared
+    trunk's output (the trunk runs first if ``td`` has none), from its ``observation`` where the critic has a
+    trunk of its own (``model.critic: separate``)."""
+    keys = list(losses.value_head.in_keys)
+    if "hidden" in keys and "hidden" not in td.keys():
+        td = losses.trunk(td.select(*losses.trunk.in_keys).copy())
+    return losses.value_head(td.select(*keys).copy()).get("state_value")
 
 
 def explained_variance(values: torch.Tensor, targets: torch.Tensor) -> float:
@@ -281,7 +291,7 @@ def a3c_loss(
     total = torch.zeros(())
     if not is_demo or losses.a3c_loss_on_demo or critic_only:
         with torch.no_grad():
-            values = losses.value_head(batch.select("hidden").copy()).get("state_value")
+            values = state_values(losses, batch)
         targets = TensorDict(
             {
                 "state_value": values,
