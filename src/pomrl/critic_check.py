@@ -8,8 +8,9 @@ the states seen, ``Var(G)``, the Monte Carlo explained variance ``1 - Var(G - V)
 ``G``, the spread of ``V`` across states and the correlation of ``V`` with ``G``.
 
 The training log's ``loss/explained_variance`` is measured against each window's bootstrapped targets, which
-contain the critic's own values; this check needs no critic to measure it (docs/results.md, "A critic of its
-own", uses it: a critic whose values are one constant has a spread near 0 and a correlation near 0).
+contain the critic's own values; this check measures it against the returns alone (docs/results.md, "A critic
+of its own": a critic whose values are one constant has a spread near 0 and a correlation near 0). Games still
+running after ``steps`` steps are left out, so the longest games (800-step timeouts) are under-counted.
 """
 
 from __future__ import annotations
