@@ -22,7 +22,7 @@ def test_summary_of_a_constant_and_of_an_exact_critic():
 
 def test_played_returns_are_the_discounted_game_rewards_and_the_values_the_critics():
     torch.manual_seed(0)
-    cfg = {"model": {"compute_dtype": "float32"}, "opp": {"name": "static"}, "algo": {"gamma": 0.9}}
+    cfg = {"model": {"compute_dtype": "float32"}, "opp": {"name": "static"}, "algo": {"gamma": 0.9}, "env": {}}
     model = make_actor_critic(cfg["model"])
     with torch.no_grad():  # V(s) = 0.25 everywhere
         model.get_value_head().module.weight.zero_()

@@ -26,21 +26,14 @@ USAGE = __doc__.split("\n\n")[0]
 
 def play_values(model: Any, cfg: dict, steps: int, games: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """``(V, G)``: the critic's value and the discounted return of every state of the games that finished within
-    ``steps`` steps of ``games`` parallel games (the policy samples; ``cfg`` is the run's config)."""
-    from .envs.mini_pommerman import make_env
+    ``steps`` steps of ``games`` parallel games (the policy samples; ``cfg`` is the run's config, whose env the
+    training workers' :func:`pomrl.a3c.factories.make_worker_env` builds, here in paper mode)."""
+    from .a3c.factories import make_worker_env
 
-    mcfg = cfg["model"]
-    env = make_env(
-        num_envs=games,
-        opponent=cfg["opp"]["name"],
-        start_mode="random_corners",
-        tie_mode="paper",
-        seed=seed,
-        danger_planes=int(mcfg.get("danger_planes", 0) or 0),
-        safe_mask=mcfg.get("action_filter", "none") == "safe",
-    )
+    paper_mode = {"start_mode": "random_corners", "tie_mode": "paper"}
+    env = make_worker_env({**cfg, "env": {**cfg.get("env", {}), **paper_mode}}, games, seed)
     gamma = float(cfg["algo"]["gamma"])
-    policy, critic = model.get_policy_operator(), model.get_value_operator()
+    policy, critic = model.get_policy_operator(), model.get_value_head()  # the head reads the policy's hidden
     torch.manual_seed(seed)
     open_values: list[list[float]] = [[] for _ in range(games)]
     values: list[float] = []
@@ -49,7 +42,7 @@ def play_values(model: Any, cfg: dict, steps: int, games: int, seed: int) -> tup
     with torch.no_grad():
         for _ in range(steps):
             td = policy(td)
-            v = critic(td.clone()).get("state_value").reshape(-1).tolist()
+            v = critic(td.select(*critic.in_keys)).get("state_value").reshape(-1).tolist()
             for b in range(games):
                 open_values[b].append(v[b])
             out, td = env.step_and_maybe_reset(td)
@@ -65,9 +58,11 @@ def play_values(model: Any, cfg: dict, steps: int, games: int, seed: int) -> tup
 
 def summarise(values: np.ndarray, returns: np.ndarray) -> dict[str, float]:
     """The figures of the printed line (NaN where they are undefined: no state, or returns that do not vary)."""
+    from .objectives import explained_variance
+
     nan = float("nan")
     var_g = float(returns.var()) if returns.size else nan
-    ev = 1.0 - float((returns - values).var()) / var_g if returns.size and var_g > 0 else nan
+    ev = explained_variance(torch.from_numpy(values), torch.from_numpy(returns))
     spread = float(values.std()) if values.size else nan
     corr = float(np.corrcoef(values, returns)[0, 1]) if values.size > 1 and spread > 0 and var_g > 0 else nan
     return {
@@ -82,8 +77,7 @@ def summarise(values: np.ndarray, returns: np.ndarray) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
-    from .checkpoint import KINDS, find_checkpoint, load_checkpoint
-    from .models import make_actor_critic
+    from .checkpoint import KINDS, find_checkpoint, load_checkpoint, policy_from_weights
     from .plot import parse_key_values
 
     opts = parse_key_values(
@@ -106,9 +100,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         sys.exit(f"pomrl.critic_check: {e}")
     cfg = data["config"]
     torch.set_num_threads(1)
-    model = make_actor_critic(cfg["model"])
-    model.load_state_dict(data["model"])
-    model.eval()
+    model = policy_from_weights(data["model"], cfg["model"]).model  # a fresh network holding the weights, in eval
     s = summarise(*play_values(model, cfg, steps, games, seed))
     print(
         f"critic_check {opts['ckpt']}: {s['states']} states of finished games; Var(G) {s['var_return']:.4f}, "
