@@ -238,7 +238,11 @@ class CheckpointPolicy:
 
 
 def load_policy(
-    ckpt_path: str | os.PathLike, greedy: bool = True, seed: int = 0, action_filter: str | None = None
+    ckpt_path: str | os.PathLike,
+    greedy: bool = True,
+    seed: int = 0,
+    action_filter: str | None = None,
+    head: str = "policy",
 ) -> CheckpointPolicy:
     """The policy stored in a training checkpoint or a shipped model (a file, or a run directory: its
     ``final.pt`` if present, else its ``last.pt``; :func:`find_checkpoint`).
@@ -247,12 +251,21 @@ def load_policy(
     opponent tracker handled inside (new games are detected from the states' step counts). ``action_filter``
     (``none`` | ``safe`` | ``learned``) overrides the network's own ``model.action_filter`` (None keeps it), e.g.
     to play a policy trained with the safe-action filter without it, or within its own learned filter.
+    ``head="student"`` plays the network's student head (``model.student_head``) instead, with no filter
+    (:func:`pomrl.models.actor_critic.student_as_policy`; ValueError for a network without one).
     """
     data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
     model_cfg = dict(data["config"].get("model", {}))
     if action_filter is not None:
         model_cfg["action_filter"] = action_filter
-    return policy_from_weights(data["model"], model_cfg, greedy=greedy, seed=seed)
+    weights = data["model"]
+    if head == "student":
+        from .models.actor_critic import student_as_policy
+
+        weights, model_cfg = student_as_policy(weights, model_cfg)
+    elif head != "policy":
+        raise ValueError(f"head must be policy | student, got {head!r}")
+    return policy_from_weights(weights, model_cfg, greedy=greedy, seed=seed)
 
 
 def policy_from_weights(

@@ -43,7 +43,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from .cli import Tee, check_choices_or_exit, remove_if_empty
 from .config import CONF_DIR
-from .objectives.a3c import unsafe_hinge
+from .objectives.a3c import distill_loss
 
 METRICS = (
     "round",
@@ -223,19 +223,6 @@ def policy_logits(model: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
     trunk = model.module[0].module
     head = model.get_policy_head().module[0].module
     return head(trunk(obs))
-
-
-def distill_loss(logits: torch.Tensor, target: torch.Tensor, safe: torch.Tensor, margin: float):
-    """``(loss, ce, hinge, unsafe_mass)``: the cross-entropy of the student's ``logits`` to the teacher's
-    restricted policy ``target`` plus the hinge ``sum_{a unsafe} relu(z_a - logsumexp_{safe}(z) + margin)``, both
-    means over the states; ``unsafe_mass`` is the student's mean probability of the unsafe actions (detached)."""
-    logp = torch.log_softmax(logits, -1)
-    ce = -(target * logp.clamp_min(-1e4)).sum(-1).mean()
-    hinge = unsafe_hinge(logits, safe, margin)
-    loss = ce + hinge if margin > 0 else ce
-    with torch.no_grad():
-        unsafe_mass = (logp.exp() * (~safe)).sum(-1).mean()
-    return loss, ce.detach(), hinge.detach(), unsafe_mass
 
 
 class DaggerGames:

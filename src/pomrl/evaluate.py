@@ -95,6 +95,7 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "ckpt": str(agent.ckpt) if cfg.agent == "checkpoint" else None,
         "policy_mode": ("sample" if agent.sample else "greedy") if cfg.agent == "checkpoint" else None,
         "action_filter": ("safe" if agent.policy.safe else "none") if cfg.agent == "checkpoint" else None,
+        "head": str(cfg.get("head") or "policy") if cfg.agent == "checkpoint" else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {

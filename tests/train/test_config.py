@@ -48,6 +48,11 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["algo.reuse_acting_graph=1"], "algo.reuse_acting_graph must be true | false, got 1"),
         (["algo.critic_warmup_frames=-1"], "algo.critic_warmup_frames must be >= 0, got -1"),
         (["algo.critic_warmup_frames=0.5"], "algo.critic_warmup_frames must be an integer, got 0.5"),
+        (["algo.safety_start_frames=-1"], "algo.safety_start_frames must be >= 0, got -1"),
+        (
+            ["algo.safety_start_frames=1000"],
+            "algo.safety_start_frames > 0 delays the safety term: it needs algo.safety_c",
+        ),
         (["eval_select=best", "eval_every_s=60"], "eval_select must be none | greedy | sample, got 'best'"),
         (["eval_select=greedy"], "eval_select=greedy chooses among the periodic evaluations: needs eval_every_s > 0"),
         (["eval_select=greedy", "eval_every_s=60", "eval_games=0"], "needs eval_every_s > 0 and eval_games > 0"),

@@ -53,6 +53,10 @@ def test_a3c_loss_adds_the_weighted_term_on_every_worker_and_it_removes_the_unsa
         total, logs = a3c_loss(on, batch, is_demo=is_demo)
         assert "safety" not in logs0 and logs["unsafe_mass"] > 0.2
         assert total.item() == pytest.approx(base.item() + logs["safety"], rel=1e-5)
+        # before algo.safety_start_frames the worker passes safety=False: the term and its logs are left out
+        held, logs_held = a3c_loss(on, batch, is_demo=is_demo, safety=False)
+        assert "safety" not in logs_held and "unsafe_mass" not in logs_held
+        assert held.item() == pytest.approx(base.item(), rel=1e-6)
     # the filtered policy's own gradient never reaches the masked logits; the safety term drives their mass to ~0
     # on these states (the policy-gradient term is off here: on a fixed batch of random rewards it diverges)
     teach = make_a3c_losses(model, {"safety_coeff": 1.0, "policy_coeff": 0.0, "entropy_coeff": 0.0})
@@ -75,6 +79,14 @@ def test_unsafe_hinge_is_zero_past_the_margin_and_pushes_only_offending_unsafe_l
     assert g[2].item() == pytest.approx(1.0) and g[5].item() == pytest.approx(1.0)  # not shrinking with p
     assert g[3].item() == 0.0 and g[4].item() == 0.0  # already past the margin
     assert g[0].item() == pytest.approx(-1.0) and g[1].item() == pytest.approx(-1.0)  # safe ones rise
+    # detach_safe (algo.safety_detach_safe): the same value, but the safe logits get no gradient
+    logits.grad = None
+    h2 = unsafe_hinge(logits, safe, 10.0, detach_safe=True)
+    assert h2.item() == pytest.approx(h.item())
+    h2.backward()
+    g = logits.grad[0]
+    assert g[0].item() == 0.0 and g[1].item() == 0.0
+    assert g[2].item() == pytest.approx(1.0) and g[5].item() == pytest.approx(1.0) and g[3].item() == 0.0
 
 
 def test_safety_margin_switches_the_term_to_the_hinge_and_it_holds_the_margin():
@@ -100,6 +112,13 @@ def test_safety_margin_switches_the_term_to_the_hinge_and_it_holds_the_margin():
         loss_options({"safety_margin": -1.0})
     with pytest.raises(ValueError, match="algo.safety_margin > 0 needs algo.safety_coeff > 0"):
         loss_options({"safety_margin": 10.0})
+    with pytest.raises(ValueError, match="algo.safety_detach_safe=true shapes the hinge: it needs algo.safety_m"):
+        loss_options({"safety_coeff": 1.0, "safety_detach_safe": True})
+    with pytest.raises(ValueError, match="algo.safety_detach_safe must be true | false, got 'yes'"):
+        loss_options({"safety_coeff": 1.0, "safety_margin": 10.0, "safety_detach_safe": "yes"})
+    detached = make_a3c_losses(model, {"safety_coeff": 1.0, "safety_margin": 4.0, "safety_detach_safe": True})
+    same = safety_loss(detached, hidden)[0].item() == pytest.approx(safety_loss(losses, hidden)[0].item())
+    assert detached.safety_detach_safe and same  # the same value; only its gradient differs
 
 
 def test_safety_options_validate_and_switch_on_the_safe_mask():

@@ -49,10 +49,10 @@ class CheckpointAgent:
     """``reset(seat, rng)`` / ``act(state) -> int`` around :class:`pomrl.checkpoint.CheckpointPolicy`, plus
     ``play_games`` (all games at once, :func:`play_policy_batched`)."""
 
-    def __init__(self, ckpt: str, sample: bool = False, action_filter: str | None = None) -> None:
+    def __init__(self, ckpt: str, sample: bool = False, action_filter: str | None = None, head: str = "policy") -> None:
         self.name = "checkpoint"
         self.ckpt = ckpt
-        self.policy = load_policy(ckpt, greedy=not sample, action_filter=action_filter)
+        self.policy = load_policy(ckpt, greedy=not sample, action_filter=action_filter, head=head)
         self.sample = sample
         self.seat = 0
         self.rng = np.zeros(1, dtype=np.uint64)
@@ -187,13 +187,16 @@ def eval_command(
     tie_mode: str,
     mode: str,
     action_filter: str | None = None,
+    head: str = "policy",
 ) -> str:
     """The ``python -m pomrl.evaluate`` command that plays the same games with the checkpoint ``ckpt``
-    (``action_filter``: the filter the policy acts with, when it is not the checkpoint's own)."""
+    (``action_filter``: the filter the policy acts with, when it is not the checkpoint's own; ``head``: the
+    network's head that plays, ``student`` for a student head)."""
     return (
         f"python -m pomrl.evaluate agent=checkpoint ckpt={ckpt} opp={opp} games={games} seed={seed} "
         f"env.start_mode={start_mode} env.tie_mode={tie_mode} policy_mode={mode}"
         + (f" action_filter={action_filter}" if action_filter is not None else "")
+        + (f" head={head}" if head != "policy" else "")
     )
 
 
@@ -238,7 +241,12 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     action_filter = cfg.get("action_filter", None)
     if action_filter is not None and action_filter not in ACTION_FILTERS:
         raise ValueError(f"action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
-    return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter)
+    from .config import HEADS
+
+    head = cfg.get("head", "policy")
+    if head not in HEADS:
+        raise ValueError(f"head must be {' | '.join(HEADS)}, got {head!r}")
+    return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter, head=head)
 
 
 register_agent("checkpoint", make_checkpoint_agent)

@@ -27,6 +27,7 @@ RESUME_MUTABLE = {
     "eval_seed",
     "eval_modes",
     "eval_action_filter",
+    "eval_head",
     "eval_select",
     "eval_select_seed",
     "allow_oversubscribe",
@@ -36,11 +37,19 @@ RESUME_MUTABLE = {
 #: per group, the keys added after runs were saved, at the values that meant what an older run did
 #: (upgrade_saved_config)
 KEYS_ADDED = {
-    "algo": {"reuse_acting_graph": False, "critic_warmup_frames": 0},
+    "algo": {
+        "reuse_acting_graph": False,
+        "critic_warmup_frames": 0,
+        "safety_start_frames": 0,
+        "safety_detach_safe": False,
+    }
+    | {"student_coeff": 0.0, "student_margin": 10.0},
     "demo": {"planner": "uct"},
-    "model": {"critic": "shared"},
+    "model": {"critic": "shared", "student_head": False},
 }
 ALGOS = ("a3c", "pi_a3c")
+#: the heads an evaluation can play (``eval_head``; pomrl.evaluate's ``head``)
+HEADS = ("policy", "student")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")
 LOGGERS = ("csv", "tensorboard")
@@ -214,6 +223,9 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     if algo.get("collect") not in COLLECT_MODES:
         raise ValueError(f"algo.collect must be one of {list(COLLECT_MODES)}, got {algo.get('collect')!r}")
     _int(algo, "critic_warmup_frames", 0, "algo.")
+    _int(algo, "safety_start_frames", 0, "algo.")
+    if algo["safety_start_frames"] > 0 and not float(algo.get("safety_coeff", 0) or 0) > 0:
+        raise ValueError("algo.safety_start_frames > 0 delays the safety term: it needs algo.safety_coeff > 0")
     reuse = algo.get("reuse_acting_graph", False)
     if not isinstance(reuse, bool):
         raise ValueError(f"algo.reuse_acting_graph must be true | false, got {reuse!r}")
@@ -236,7 +248,8 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
 def _check_eval(cfg: Mapping[str, Any]) -> None:
     """The evaluation keys: ``eval_games`` >= 0, ``eval_every_s`` >= 0, ``eval_seed`` >= 0, ``eval_modes`` a
     non-empty list of distinct greedy | sample, ``eval_action_filter`` null (the model's own) | none | safe |
-    learned (missing keys: no evaluation)."""
+    learned, ``eval_head`` policy | student (a student head needs ``model.student_head``; missing keys: no
+    evaluation)."""
     if cfg.get("eval_games") is None:
         return
     _int(cfg, "eval_games", 0, "")
@@ -255,6 +268,11 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
         raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     if action_filter == "learned" and not cfg.get("model", {}).get("safety_net", False):
         raise ValueError("eval_action_filter=learned needs model.safety_net=true (and algo.safety_net_coeff > 0)")
+    head = cfg.get("eval_head", "policy")
+    if head not in HEADS:
+        raise ValueError(f"eval_head must be {' | '.join(HEADS)}, got {head!r}")
+    if head == "student" and not cfg.get("model", {}).get("student_head", False):
+        raise ValueError("eval_head=student needs model.student_head=true (and algo.student_coeff > 0)")
     _check_select(cfg)
 
 
@@ -410,8 +428,9 @@ def config_differences(
 def upgrade_saved_config(saved: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved config under today's key names (``algo.rollout`` is now ``algo.collect``) and with the keys
     added since at the values that meant what the run did (``init: null``; ``env.danger_planes``: the model's,
-    0 before training read danger planes; ``algo.reuse_acting_graph: false``; ``algo.critic_warmup_frames: 0``;
-    ``demo.planner: uct``), so a run saved before a rename or an addition resumes."""
+    0 before training read danger planes; ``algo.reuse_acting_graph: false``; and the other :data:`KEYS_ADDED`:
+    ``algo.critic_warmup_frames: 0``, ``algo.safety_start_frames: 0``, ``algo.student_coeff: 0``, ``demo.planner:
+    uct``, ``model.student_head: false``, ...), so a run saved before a rename or an addition resumes."""
     saved = dict(saved)
     saved.setdefault("init", None)
     env = saved.get("env")

@@ -13,10 +13,11 @@ from ..models import model_options
 
 def needs_safe_mask(cfg: dict[str, Any]) -> bool:
     """Whether the workers' env emits ``safe_mask`` and the windows keep it: the policy filters
-    (``model.action_filter: safe``) or a loss learns from it (``algo.safety_coeff`` or ``safety_net_coeff`` > 0)."""
+    (``model.action_filter: safe``) or a loss learns from it (``algo.safety_coeff``, ``safety_net_coeff`` or
+    ``student_coeff`` > 0)."""
     filtered = cfg.get("model", {}).get("action_filter", "none") == "safe"
     algo = cfg.get("algo", {})
-    taught = float(algo.get("safety_coeff", 0.0) or 0.0) > 0 or float(algo.get("safety_net_coeff", 0.0) or 0.0) > 0
+    taught = any(float(algo.get(k, 0.0) or 0.0) > 0 for k in ("safety_coeff", "safety_net_coeff", "student_coeff"))
     return filtered or taught
 
 

@@ -42,12 +42,14 @@ TRAIN_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "replay_loss"
 TRAIN_LOSSES += ("safety", "unsafe_mass")  # algo.safety_coeff
 TRAIN_LOSSES += ("safety_net_bce", "safety_net_miss", "safety_net_block")  # algo.safety_net_coeff
 TRAIN_LOSSES += ("filter_leak",)  # algo.filter_leak
+TRAIN_LOSSES += ("student_ce", "student_hinge", "student_unsafe_mass", "student_agreement")  # algo.student_coeff
 DEMO_LOSSES = ("objective", "critic", "entropy_bonus", "entropy", "imitation", "imitation_agreement")
 DEMO_LOSSES += ("imitation_target_entropy", "replay_loss", "replay_agreement", "replay_fill")
 DEMO_LOSSES += ("planner_share", "rollouts_mean", "rollouts_p90", "opp_model_acc")  # mcts research options
 DEMO_LOSSES += ("demo_weight",)  # algo.demo_share
 DEMO_LOSSES += ("safety", "unsafe_mass")  # algo.safety_coeff
 DEMO_LOSSES += ("safety_net_bce", "safety_net_miss", "safety_net_block")  # algo.safety_net_coeff
+DEMO_LOSSES += ("student_ce", "student_hinge", "student_unsafe_mass", "student_agreement")  # algo.student_coeff
 #: per group: the critic's explained variance and the worker's seconds per update in each phase (worker.py)
 HEALTH = ("explained_variance", "collect_s", "loss_s", "push_s")
 TRAIN_LOSSES += HEALTH

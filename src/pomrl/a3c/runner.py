@@ -663,13 +663,19 @@ def run_evaluation(
     sm, tm = env.get("start_mode", "random_corners"), env.get("tie_mode", "paper")
     action_filter = cfg.get("eval_action_filter")  # None: the policy acts with the model's own filter
     model_cfg = cfg["model"] if action_filter is None else {**cfg["model"], "action_filter": action_filter}
+    head = cfg.get("eval_head", "policy")
+    if head == "student":  # the student head plays, without any filter
+        from ..models.actor_critic import student_as_policy
+
+        weights, model_cfg = student_as_policy(weights, model_cfg)
+        action_filter = None
     t0 = time.monotonic()
     results = evaluate_weights(weights, model_cfg, opp, games, seed, sm, tm, modes, stop)
     if results is None:
         return None
     ckpt = None if run_dir is None else str(run_dir) if checkpoint == FINAL else str(run_dir / checkpoint)
     for mode, summary in results.items():
-        summary["command"] = eval_command(ckpt, opp, games, seed, sm, tm, mode, action_filter) if ckpt else None
+        summary["command"] = eval_command(ckpt, opp, games, seed, sm, tm, mode, action_filter, head) if ckpt else None
     return {
         "final": run_dir is not None and checkpoint == FINAL,
         "checkpoint": checkpoint if run_dir is not None else None,
@@ -681,6 +687,7 @@ def run_evaluation(
         "tie_mode": tm,
         "modes": modes,
         "action_filter": model_cfg.get("action_filter", "none"),
+        "head": head,
         **results,
         "eval_s": round(time.monotonic() - t0, 3),
     }

@@ -233,6 +233,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
     keys = root_keys + [("next", k) for k in next_keys]
     episodes = EpisodeTracker(num_envs, float(loss_options(algo)["gamma"]))
     warmup = int(algo.get("critic_warmup_frames", 0) or 0)  # only the value head learns for these global frames
+    safety_start = int(algo.get("safety_start_frames", 0) or 0)  # the safety term is off for these global frames
     leak = filter_leak_options(algo)  # algo.filter_leak: the model-free workers open the filter on a share of steps
     use_collector = algo.get("collect", "loop") == "collector"
     if use_collector:
@@ -269,6 +270,7 @@ def _work(spec: WorkerSpec, shared_model: nn.Module, optimizer, counters: Shared
                 replay_weight=replay_w,
                 hidden=hidden,
                 critic_only=warming,
+                safety=counters.frames.value >= safety_start,
             )
             if spec.is_demo and demo_share > 0:  # algo.demo_share: the paper's demonstrator share on few workers
                 logs["demo_weight"] = demo_share_weight(demo_share, counters.demo_fraction())

@@ -35,6 +35,7 @@ eval_every_s: 0           # seconds between evaluations while training (0 = only
 eval_seed: 0              # seed of the evaluation games (pomrl.evaluate's convention; training boards never use it)
 eval_modes: [greedy, sample]  # policies evaluated: greedy (most likely action) | sample (softmax draws); the first gives the eval: line
 eval_action_filter: null  # the filter the evaluated policy acts with: null = the model's own (model.action_filter) | none | safe
+eval_head: policy         # the head the evaluations play: policy | student (model.student_head's, which acts without any filter)
 eval_select: none         # keep best.pt, the weights of the periodic evaluation with the best mean reward in this mode: none | greedy | sample
 eval_select_seed: 1       # seed of the validation boards the periodic evaluations play when eval_select is set (never eval_seed's)
 start_method: forkserver  # multiprocessing start method: forkserver (imports once, forks each worker; Unix) | spawn (Windows) | fork

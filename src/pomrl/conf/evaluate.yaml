@@ -18,6 +18,7 @@ ckpt: null                  # agent=checkpoint: a checkpoint / models/<name>.pt 
 policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sample (softmax draw from the game's stream)
 action_filter: null         # agent=checkpoint: null = the network's own model.action_filter | none | safe (override,
                             # e.g. action_filter=none plays a policy trained with the safe-action filter without it)
+head: policy                # agent=checkpoint: policy | student (the model.student_head of a run trained with it: acts without any filter)
 log_every: 10               # progress line on stderr every this many games (0: none)
 
 hydra:

@@ -45,6 +45,7 @@ MODEL_DEFAULTS = {
     "safety_threshold": 0.5,
     "danger_planes": 0,
     "critic": "shared",
+    "student_head": False,
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
 #: ``model.critic``: shared (the paper: the value head reads the policy's trunk) | separate (the critic has a trunk
@@ -107,6 +108,8 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     if opts["action_filter"] not in ACTION_FILTERS:
         raise ValueError(f"model.action_filter must be one of {list(ACTION_FILTERS)}, got {opts['action_filter']!r}")
     opts["safety_net"] = bool(opts["safety_net"])
+    if not isinstance(opts["student_head"], bool):
+        raise ValueError(f"model.student_head must be true | false, got {opts['student_head']!r}")
     if opts["action_filter"] == "learned" and not opts["safety_net"]:
         raise ValueError("model.action_filter=learned needs a model with model.safety_net=true")
     from ..features.danger import DANGER_PLANES_MAX
@@ -277,7 +280,9 @@ def make_actor_critic(
     :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal, combined with ``action_mask`` when
     ``masked_actions`` is on).
     ``safety_net: true`` adds ``model.safety_net`` (:class:`SafetyNet`, its own parameters, ``observation ->
-    safety_logits``); ``action_filter: learned`` builds the unfiltered policy head, and the acting paths
+    safety_logits``); ``student_head: true`` adds ``model.student_head`` (a linear layer ``hidden ->
+    student_logits``, trained by ``algo.student_coeff``'s term, played by :func:`student_as_policy`);
+    ``action_filter: learned`` builds the unfiltered policy head, and the acting paths
     (:class:`pomrl.checkpoint.CheckpointPolicy`) mask it with :func:`learned_safe_mask`.
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
     parameters are float32 either way, so checkpoints move freely between the two.
@@ -326,7 +331,30 @@ def make_actor_critic(
         net = SafetyNet(planes=planes, actions=actions)
         model.safety_net = TensorDictModule(net, in_keys=["observation"], out_keys=["safety_logits"])
         model.safety_net.threshold = float(opts["safety_threshold"])
+    if opts["student_head"]:  # a second policy head on the shared hidden, moved by algo.student_coeff's term only
+        head = nn.Linear(opts["hidden"], actions)
+        model.student_head = TensorDictModule(head, in_keys=["hidden"], out_keys=["student_logits"])
     return model
+
+
+#: the state-dict prefixes of the policy head's logits layer and of the student head (:func:`student_as_policy`)
+POLICY_LOGITS_KEY, STUDENT_HEAD_KEY = "module.1.module.0.module.", "student_head.module."
+
+
+def student_as_policy(
+    state_dict: Mapping[str, torch.Tensor], model_cfg: Mapping[str, Any]
+) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """The network that acts with a ``model.student_head: true`` model's student head: its weights (the trunk and
+    value head as they are, the student head's layer in the policy head's place, the student head dropped) and
+    its model config (``student_head: false``, ``action_filter: none``: the student learned to act without the
+    filter). A plain :func:`make_actor_critic` network of that config loads them, so every acting path
+    (evaluation, the viewer, shipping) plays the student. ValueError for a network without a student head."""
+    if not model_options(model_cfg)["student_head"]:
+        raise ValueError("head=student needs a network trained with model.student_head=true")
+    out = {k: v for k, v in state_dict.items() if not k.startswith(STUDENT_HEAD_KEY)}
+    for name in ("weight", "bias"):
+        out[POLICY_LOGITS_KEY + name] = state_dict[STUDENT_HEAD_KEY + name]
+    return out, {**model_cfg, "student_head": False, "action_filter": "none"}
 
 
 class ActingPolicy(TensorDictModuleBase):

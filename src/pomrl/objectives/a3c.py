@@ -46,8 +46,11 @@ LOSS_DEFAULTS = {
     "imitation_temperature": 1.0,
     "safety_coeff": 0.0,
     "safety_margin": 0.0,
+    "safety_detach_safe": False,
     "safety_net_coeff": 0.0,
     "safety_net_unsafe_weight": 5.0,
+    "student_coeff": 0.0,
+    "student_margin": 10.0,
 }
 
 
@@ -65,10 +68,14 @@ class A3CLosses:
     replay: PlannerImitationLoss | None = None  # the demonstration-replay term, on the full policy operator
     safety_coeff: float = 0.0  # weight of the safe-action distillation term (:func:`safety_loss`); 0 = off
     safety_margin: float = 0.0  # > 0: that term is the hinge of :func:`unsafe_hinge` with this margin
+    safety_detach_safe: bool = False  # the hinge lowers unsafe logits only (the safe log-sum-exp detached)
     safety_net: TensorDictModule | None = None  # the model's SafetyNet (model.safety_net), trained by BCE
     safety_net_coeff: float = 0.0  # weight of its loss (:func:`safety_net_loss`); 0 = off
     safety_net_unsafe_weight: float = 5.0  # weight of an unsafe (row, action) in the BCE: unsafe actions are rare
     safety_threshold: float = 0.5  # P(safe) at which the learned filter allows an action (its logged error rates)
+    student_head: TensorDictModule | None = None  # the model's student head (model.student_head), trained by
+    student_coeff: float = 0.0  # ... :func:`student_loss` with this weight (0 = off)
+    student_margin: float = 10.0  # the margin of that term's hinge on the filter's unsafe actions
 
 
 def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -85,9 +92,15 @@ def loss_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
         "safety_margin",
         "safety_net_coeff",
         "safety_net_unsafe_weight",
+        "student_coeff",
+        "student_margin",
     ):
         if float(opts[key]) < 0:
             raise ValueError(f"algo.{key} must be >= 0, got {opts[key]}")
+    if not isinstance(opts["safety_detach_safe"], bool):
+        raise ValueError(f"algo.safety_detach_safe must be true | false, got {opts['safety_detach_safe']!r}")
+    if opts["safety_detach_safe"] and float(opts["safety_margin"]) == 0:
+        raise ValueError("algo.safety_detach_safe=true shapes the hinge: it needs algo.safety_margin > 0")
     if float(opts["safety_margin"]) > 0 and float(opts["safety_coeff"]) == 0:
         raise ValueError("algo.safety_margin > 0 needs algo.safety_coeff > 0 (the margin shapes that term)")
     if opts["critic_loss"] not in ("l2", "l1", "smooth_l1"):
@@ -111,6 +124,9 @@ def make_a3c_losses(
     safety_net = getattr(model, "safety_net", None)
     if float(opts["safety_net_coeff"]) > 0 and safety_net is None:
         raise ValueError("algo.safety_net_coeff > 0 needs a model with model.safety_net=true")
+    student_head = getattr(model, "student_head", None)
+    if float(opts["student_coeff"]) > 0 and student_head is None:
+        raise ValueError("algo.student_coeff > 0 needs a model with model.student_head=true")
     policy_head, value_head = model.get_policy_head(), model.get_value_head()
     a2c = A2CLoss(
         policy_head,
@@ -136,8 +152,12 @@ def make_a3c_losses(
         replay=replay,
         safety_coeff=float(opts["safety_coeff"]),
         safety_margin=float(opts["safety_margin"]),
+        safety_detach_safe=bool(opts["safety_detach_safe"]),
         safety_net=safety_net,
         safety_net_coeff=float(opts["safety_net_coeff"]),
+        student_head=student_head,
+        student_coeff=float(opts["student_coeff"]),
+        student_margin=float(opts["student_margin"]),
         safety_net_unsafe_weight=float(opts["safety_net_unsafe_weight"]),
         safety_threshold=float(getattr(safety_net, "threshold", 0.5)),
     )
@@ -193,14 +213,31 @@ def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
         return actor.get_dist(batch.select(*actor.in_keys)).probs[..., 5].mean().item()
 
 
-def unsafe_hinge(logits: torch.Tensor, safe: torch.Tensor, margin: float) -> torch.Tensor:
+def unsafe_hinge(logits: torch.Tensor, safe: torch.Tensor, margin: float, detach_safe: bool = False) -> torch.Tensor:
     """The mean over the states of ``sum_{a unsafe} relu(z_a - logsumexp_{a' safe} z_a' + margin)``: zero once every
     unsafe logit ``z_a`` sits ``margin`` below the log-sum-exp of the safe ones (an unsafe action then has at most
     ``exp(-margin)`` times the safe actions' probability), and until then a gradient of constant size on each
     offending logit, however small its probability already is. ``safe`` (bool, the shape of ``logits``) must
-    mark at least one action per state (the safe-action filter never masks every action)."""
+    mark at least one action per state (the safe-action filter never masks every action). ``detach_safe``: the
+    safe actions' log-sum-exp is a constant of the gradient, so the hinge only lowers unsafe logits and never
+    raises (sharpens) the safe ones (``algo.safety_detach_safe``)."""
     safe_lse = torch.logsumexp(logits.masked_fill(~safe, float("-inf")), -1, keepdim=True)
+    if detach_safe:
+        safe_lse = safe_lse.detach()
     return (torch.relu(logits - safe_lse + margin) * (~safe)).sum(-1).mean()
+
+
+def distill_loss(logits: torch.Tensor, target: torch.Tensor, safe: torch.Tensor, margin: float):
+    """``(loss, ce, hinge, unsafe_mass)``: the cross-entropy of the student's ``logits`` to the teacher's
+    restricted policy ``target`` plus the hinge ``sum_{a unsafe} relu(z_a - logsumexp_{safe}(z) + margin)``, both
+    means over the states; ``unsafe_mass`` is the student's mean probability of the unsafe actions (detached)."""
+    logp = torch.log_softmax(logits, -1)
+    ce = -(target * logp.clamp_min(-1e4)).sum(-1).mean()
+    hinge = unsafe_hinge(logits, safe, margin)
+    loss = ce + hinge if margin > 0 else ce
+    with torch.no_grad():
+        unsafe_mass = (logp.exp() * (~safe)).sum(-1).mean()
+    return loss, ce.detach(), hinge.detach(), unsafe_mass
 
 
 def safety_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
@@ -219,8 +256,33 @@ def safety_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor,
     safe_logmass = torch.logsumexp(logp.masked_fill(~safe, float("-inf")), dim=-1)
     unsafe_mass = (1.0 - safe_logmass.exp()).mean().detach()
     if losses.safety_margin > 0:
-        return unsafe_hinge(logits, safe, losses.safety_margin), unsafe_mass
+        return unsafe_hinge(logits, safe, losses.safety_margin, losses.safety_detach_safe), unsafe_mass
     return -safe_logmass.mean(), unsafe_mass
+
+
+def student_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, dict[str, float]]:
+    """The student head's term (``algo.student_coeff``, ``model.student_head``): online distillation of the policy
+    that acts (with the safe-action filter) into a head that must act without it. The cross-entropy of the
+    student's softmax to the acting policy's distribution (the filtered one, detached: the teacher gets no
+    gradient from it) plus :func:`unsafe_hinge` (margin ``algo.student_margin``; 0 = the cross-entropy alone) on
+    the env's ``safe_mask``, mean over the window's states: :func:`distill_loss`, :mod:`pomrl.distill`'s
+    objective, on the teacher's own states while it learns.
+    Reads the trunk's ``hidden`` with its graph, so the trunk learns the features the student needs. Returns the
+    unweighted term and the logs ``student_ce``, ``student_hinge``, ``student_unsafe_mass`` (the student's mean
+    probability of unsafe actions) and ``student_agreement`` (its argmax equals the teacher's)."""
+    actor = losses.imitation.actor_network
+    with torch.no_grad():
+        target = actor.get_dist(batch.select(*actor.in_keys)).probs
+    logits = losses.student_head(batch.select("hidden")).get("student_logits")
+    loss, ce, hinge, unsafe = distill_loss(logits, target, batch.get("safe_mask"), losses.student_margin)
+    agree = (logits.argmax(-1) == target.argmax(-1)).float().mean()
+    logs = {
+        "student_ce": ce.item(),
+        "student_hinge": hinge.item(),
+        "student_unsafe_mass": unsafe.item(),
+        "student_agreement": agree.item(),
+    }
+    return loss, logs
 
 
 def safety_net_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor, dict[str, float]]:
@@ -251,6 +313,7 @@ def a3c_loss(
     replay_weight: float = 1.0,
     hidden: torch.Tensor | None = None,
     critic_only: bool = False,
+    safety: bool = True,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss of one update on a ``[B, T]`` window (time last) and its logged parts.
 
@@ -266,7 +329,7 @@ def a3c_loss(
     ``imitation_agreement`` (and ``imitation_target_entropy`` with a soft target), and with a replay minibatch
     ``replay_loss`` (the weighted term) and ``replay_agreement``, with the safety term ``safety`` (weighted) and
     ``unsafe_mass`` (the unmasked policy's mean probability of unsafe actions), and with ``algo.safety_net_coeff``
-    the :func:`safety_net_loss` figures, to floats.
+    the :func:`safety_net_loss` figures, with ``algo.student_coeff`` the :func:`student_loss` figures, to floats.
 
     ``hidden`` (``algo.reuse_acting_graph``): the trunk's output on the window's observations ``[B, T, hidden]``,
     with its graph (the acting pass's, :meth:`pomrl.models.ActingPolicy.take_hidden`); the loss then reads it
@@ -275,6 +338,7 @@ def a3c_loss(
     ``critic_only`` (``algo.critic_warmup_frames``): the loss is the critic's term alone, on a detached ``hidden``,
     so only the value head gets gradients (the trunk and the policy head get none and the policy is unchanged);
     the imitation, replay and safety terms are left out. Logged: the same A3C figures (their values unchanged).
+    ``safety`` false (``algo.safety_start_frames`` not yet reached) leaves the safety term out.
     """
     if batch.batch_dims != 2:
         raise ValueError(f"expected a [B, T] batch, got batch_size {tuple(batch.batch_size)}")
@@ -333,10 +397,14 @@ def a3c_loss(
         if losses.imitation.target != "action":
             logs["imitation_target_entropy"] = out["imitation_target_entropy"].item()
         logs["policy_bomb_prob"] = policy_bomb_prob(losses, batch)
-    if losses.safety_coeff > 0:
+    if losses.safety_coeff > 0 and safety:
         term, unsafe = safety_loss(losses, batch)
         total = total + losses.safety_coeff * term
         logs.update(safety=(losses.safety_coeff * term).item(), unsafe_mass=unsafe.item())
+    if losses.student_head is not None and losses.student_coeff > 0:
+        term, student_logs = student_loss(losses, batch)
+        total = total + losses.student_coeff * term
+        logs.update(student_logs)
     if losses.safety_net is not None and losses.safety_net_coeff > 0:
         bce, net_logs = safety_net_loss(losses, batch)
         total = total + losses.safety_net_coeff * bce

@@ -20,6 +20,11 @@ demo_replay_anneal_frames: 0  # 0 = constant weight; else it decays linearly to 
 safety_coeff: 0.0         # 0 = off (paper); else the weight of -log sum_{a safe} pi(a|s) on every worker: the safe-action
                           # filter as a teacher, so the policy learns to act without it (eval_action_filter: none)
 safety_margin: 0.0        # 0 = that term is -log safe mass; > 0 = it is the hinge sum_unsafe relu(z_a - lse_safe(z) + margin)
+safety_detach_safe: false # true = the hinge only lowers unsafe logits (safe log-sum-exp detached): it cannot sharpen the policy
+safety_start_frames: 0    # global frames before that term starts (0 = from the start): the filtered policy learns to bomb first
+student_coeff: 0.0        # 0 = off; else (model.student_head=true) the weight of the student head's term: cross-entropy to the acting
+                          # (filtered) policy + the hinge on the filter's unsafe actions, so the student acts without the filter
+student_margin: 10.0      # that hinge's margin: each unsafe student logit pushed this far below the safe ones' log-sum-exp
 safety_net_coeff: 0.0     # 0 = off; else the weight of the model.safety_net's BCE on the env's safe_mask (its own parameters)
 safety_net_unsafe_weight: 5.0  # weight of an unsafe (state, action) pair in that BCE (unsafe actions are the rare class)
 filter_leak: 0.0          # 0 = off; else (with model.action_filter=safe) the share of model-free steps on which the
