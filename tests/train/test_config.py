@@ -49,6 +49,7 @@ def test_default_config_is_valid_and_aliases_reach_the_groups():
         (["algo.critic_warmup_frames=-1"], "algo.critic_warmup_frames must be >= 0, got -1"),
         (["algo.critic_warmup_frames=0.5"], "algo.critic_warmup_frames must be an integer, got 0.5"),
         (["algo.safety_start_frames=-1"], "algo.safety_start_frames must be >= 0, got -1"),
+        (["algo.student_coeff=1.0"], "algo.student_coeff > 0 trains the student head: it needs model.student_head=tr"),
         (
             ["algo.safety_start_frames=1000"],
             "algo.safety_start_frames > 0 delays the safety term: it needs algo.safety_c",

@@ -42,8 +42,9 @@ KEYS_ADDED = {
         "critic_warmup_frames": 0,
         "safety_start_frames": 0,
         "safety_detach_safe": False,
-    }
-    | {"student_coeff": 0.0, "student_margin": 10.0},
+        "student_coeff": 0.0,
+        "student_margin": 10.0,
+    },
     "demo": {"planner": "uct"},
     "model": {"critic": "shared", "student_head": False},
 }
@@ -226,6 +227,8 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _int(algo, "safety_start_frames", 0, "algo.")
     if algo["safety_start_frames"] > 0 and not float(algo.get("safety_coeff", 0) or 0) > 0:
         raise ValueError("algo.safety_start_frames > 0 delays the safety term: it needs algo.safety_coeff > 0")
+    if float(algo.get("student_coeff", 0) or 0) > 0 and not cfg["model"].get("student_head", False):
+        raise ValueError("algo.student_coeff > 0 trains the student head: it needs model.student_head=true")
     reuse = algo.get("reuse_acting_graph", False)
     if not isinstance(reuse, bool):
         raise ValueError(f"algo.reuse_acting_graph must be true | false, got {reuse!r}")
