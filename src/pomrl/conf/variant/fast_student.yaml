@@ -3,7 +3,8 @@
 # a student head that acts without the filter. Every worker adds the student's term: its cross-entropy to the acting
 # (filtered) policy plus the hinge on the filter's unsafe actions (pomrl.objectives.a3c.student_loss, pomrl.distill's
 # objective), with 10 danger planes as inputs; the run's evaluations play the student (eval_head=student).
-# docs/results.md, "The filter as a teacher in one run".
+# docs/results.md, "The filter as a teacher in one run": one seed, +0.37 after 60 minutes (its teacher is held back);
+# the two-stage `make unfiltered` (+0.84 +- 0.04) stays the way to an unfiltered agent.
 defaults:
   - fast_static
   - _self_
