@@ -254,17 +254,17 @@ def load_policy(
     ``head="student"`` plays the network's student head (``model.student_head``) instead, with no filter
     (:func:`pomrl.models.actor_critic.student_as_policy`; ValueError for a network without one).
     """
+    from .models.actor_critic import HEADS, student_as_policy
+
+    if head not in HEADS:
+        raise ValueError(f"head must be {' | '.join(HEADS)}, got {head!r}")
     data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
     model_cfg = dict(data["config"].get("model", {}))
     if action_filter is not None:
         model_cfg["action_filter"] = action_filter
     weights = data["model"]
     if head == "student":
-        from .models.actor_critic import student_as_policy
-
         weights, model_cfg = student_as_policy(weights, model_cfg)
-    elif head != "policy":
-        raise ValueError(f"head must be policy | student, got {head!r}")
     return policy_from_weights(weights, model_cfg, greedy=greedy, seed=seed)
 
 

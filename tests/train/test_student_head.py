@@ -136,3 +136,5 @@ def test_a_student_run_evaluates_its_student_and_pomrl_evaluate_replays_it(tmp_p
     assert not load_policy(tmp_path, head="student").safe
     with pytest.raises(ValueError, match="head must be policy | student, got 'x'"):
         load_policy(tmp_path, head="x")
+    with pytest.raises(ValueError, match="head must be policy | student, got 'x'"):  # checked before any file is read
+        load_policy(tmp_path / "missing", head="x")

@@ -241,11 +241,7 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     action_filter = cfg.get("action_filter", None)
     if action_filter is not None and action_filter not in ACTION_FILTERS:
         raise ValueError(f"action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
-    from .config import HEADS
-
-    head = cfg.get("head", "policy")
-    if head not in HEADS:
-        raise ValueError(f"head must be {' | '.join(HEADS)}, got {head!r}")
+    head = cfg.get("head", "policy")  # load_policy checks it (policy | student) before reading the checkpoint
     return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter, head=head)
 
 

@@ -49,8 +49,6 @@ KEYS_ADDED = {
     "model": {"critic": "shared", "student_head": False},
 }
 ALGOS = ("a3c", "pi_a3c")
-#: the heads an evaluation can play (``eval_head``; pomrl.evaluate's ``head``)
-HEADS = ("policy", "student")
 DEMOS = ("mcts", "none")
 COLLECT_MODES = ("loop", "collector")
 LOGGERS = ("csv", "tensorboard")
@@ -271,6 +269,8 @@ def _check_eval(cfg: Mapping[str, Any]) -> None:
         raise ValueError(f"eval_action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     if action_filter == "learned" and not cfg.get("model", {}).get("safety_net", False):
         raise ValueError("eval_action_filter=learned needs model.safety_net=true (and algo.safety_net_coeff > 0)")
+    from ..models.actor_critic import HEADS
+
     head = cfg.get("eval_head", "policy")
     if head not in HEADS:
         raise ValueError(f"eval_head must be {' | '.join(HEADS)}, got {head!r}")

@@ -54,6 +54,9 @@ CRITICS = ("shared", "separate")
 #: ``model.action_filter``: none (paper) | safe (the simulator's safe-action mask, env ``safe_mask``) | learned
 #: (the model's own :class:`SafetyNet` predicts that mask; for acting only, e.g. evaluation)
 ACTION_FILTERS = ("none", "safe", "learned")
+#: the heads a trained network can act with (``eval_head``; pomrl.evaluate's and pomrl.play's ``head``):
+#: policy | student (``model.student_head``, :func:`student_as_policy`)
+HEADS = ("policy", "student")
 
 
 #: CPU flags (``/proc/cpuinfo``) of native bf16 arithmetic; without them oneDNN emulates bf16 on AVX512, which

@@ -73,8 +73,8 @@ class A3CLosses:
     safety_net_coeff: float = 0.0  # weight of its loss (:func:`safety_net_loss`); 0 = off
     safety_net_unsafe_weight: float = 5.0  # weight of an unsafe (row, action) in the BCE: unsafe actions are rare
     safety_threshold: float = 0.5  # P(safe) at which the learned filter allows an action (its logged error rates)
-    student_head: TensorDictModule | None = None  # the model's student head (model.student_head), trained by
-    student_coeff: float = 0.0  # ... :func:`student_loss` with this weight (0 = off)
+    student_head: TensorDictModule | None = None  # the model's student head (model.student_head)
+    student_coeff: float = 0.0  # weight of its term (:func:`student_loss`); 0 = off
     student_margin: float = 10.0  # the margin of that term's hinge on the filter's unsafe actions
 
 
@@ -205,12 +205,18 @@ def explained_variance(values: torch.Tensor, targets: torch.Tensor) -> float:
     return float(1.0 - (targets - values).var(unbiased=False) / var)
 
 
-def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
-    """The policy's mean probability of Bomb (action 5) on the window's states, from the trunk's ``hidden`` of
-    the loss pass (no gradient; logged as ``demo/policy_bomb_prob``)."""
+def acting_probs(losses: A3CLosses, batch: TensorDictBase) -> torch.Tensor:
+    """The acting policy's distribution (``[..., actions]``, its filter applied) on the window's states, from the
+    trunk's ``hidden`` of the loss pass, without gradient."""
     actor = losses.imitation.actor_network
     with torch.no_grad():
-        return actor.get_dist(batch.select(*actor.in_keys)).probs[..., 5].mean().item()
+        return actor.get_dist(batch.select(*actor.in_keys)).probs
+
+
+def policy_bomb_prob(losses: A3CLosses, batch: TensorDictBase) -> float:
+    """The policy's mean probability of Bomb (action 5) on the window's states (:func:`acting_probs`; logged as
+    ``demo/policy_bomb_prob``)."""
+    return acting_probs(losses, batch)[..., 5].mean().item()
 
 
 def unsafe_hinge(logits: torch.Tensor, safe: torch.Tensor, margin: float, detach_safe: bool = False) -> torch.Tensor:
@@ -270,9 +276,7 @@ def student_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor
     Reads the trunk's ``hidden`` with its graph, so the trunk learns the features the student needs. Returns the
     unweighted term and the logs ``student_ce``, ``student_hinge``, ``student_unsafe_mass`` (the student's mean
     probability of unsafe actions) and ``student_agreement`` (its argmax equals the teacher's)."""
-    actor = losses.imitation.actor_network
-    with torch.no_grad():
-        target = actor.get_dist(batch.select(*actor.in_keys)).probs
+    target = acting_probs(losses, batch)
     logits = losses.student_head(batch.select("hidden")).get("student_logits")
     loss, ce, hinge, unsafe = distill_loss(logits, target, batch.get("safe_mask"), losses.student_margin)
     agree = (logits.argmax(-1) == target.argmax(-1)).float().mean()
