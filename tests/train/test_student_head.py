@@ -88,6 +88,40 @@ def test_student_as_policy_plays_the_student_head_with_no_filter():
         student_as_policy(make_actor_critic({}).state_dict(), {})
 
 
+def test_a_student_with_its_own_trunk_moves_only_itself():
+    """``model.student_trunk: separate``: the student's term gives a gradient to the student's own trunk and layer
+    and to no parameter of the teacher (trunk, policy head, critic), so the acting policy learns as without it."""
+    torch.manual_seed(0)
+    model = make_actor_critic({**FILTERED_STUDENT, "student_trunk": "separate"})
+    assert model.student_head.in_keys == ["observation"]
+    batch = _safe_window(4)
+    losses = make_a3c_losses(model, {"student_coeff": 1.0})
+    term, logs = student_loss(losses, losses.trunk(batch.copy()))
+    term.backward()
+    for name, param in model.named_parameters():
+        moved = param.grad is not None and param.grad.abs().max() > 0
+        assert moved == name.startswith(STUDENT_HEAD_KEY), name
+    assert 0 < logs["student_unsafe_mass"] < 1
+
+
+@pytest.mark.parametrize("critic", ["shared", "separate"])
+def test_student_as_policy_with_its_own_trunk_plays_the_student_and_keeps_the_runs_value(critic):
+    torch.manual_seed(0)
+    cfg = {**FILTERED_STUDENT, "student_trunk": "separate", "critic": critic}
+    model = make_actor_critic(cfg)
+    weights, plain_cfg = student_as_policy(model.state_dict(), cfg)
+    assert plain_cfg["student_head"] is False and plain_cfg["action_filter"] == "none"
+    assert plain_cfg["critic"] == "separate" and plain_cfg["student_trunk"] == "shared"
+    plain = make_actor_critic(plain_cfg)
+    plain.load_state_dict(weights)  # strict
+    batch = _safe_window(5)
+    want = model.student_head(batch.copy()).get("student_logits")
+    got = plain.get_policy_operator()(batch.copy()).get("logits")
+    torch.testing.assert_close(got, want)
+    value = model.get_value_operator()(batch.copy()).get("state_value")
+    torch.testing.assert_close(plain.get_value_operator()(batch.copy()).get("state_value"), value)
+
+
 def test_student_options_validate():
     with pytest.raises(ValueError, match="algo.student_coeff must be >= 0"):
         loss_options({"student_coeff": -1.0})
@@ -95,6 +129,10 @@ def test_student_options_validate():
         make_a3c_losses(make_actor_critic({}), {"student_coeff": 1.0})
     with pytest.raises(ValueError, match="model.student_head must be true | false"):
         make_actor_critic({"student_head": "yes"})
+    with pytest.raises(ValueError, match="model.student_trunk=separate is the student's trunk: it needs model.stu"):
+        make_actor_critic({"student_trunk": "separate"})
+    with pytest.raises(ValueError, match=r"model.student_trunk must be one of \['shared', 'separate'\], got 'own'"):
+        make_actor_critic({"student_head": True, "student_trunk": "own"})
     cfg = compose_cfg(*TINY)
     assert not needs_safe_mask(cfg)
     cfg["algo"]["student_coeff"] = 1.0

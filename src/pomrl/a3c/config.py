@@ -46,7 +46,7 @@ KEYS_ADDED = {
         "student_margin": 10.0,
     },
     "demo": {"planner": "uct"},
-    "model": {"critic": "shared", "student_head": False},
+    "model": {"critic": "shared", "student_head": False, "student_trunk": "shared"},
 }
 ALGOS = ("a3c", "pi_a3c")
 DEMOS = ("mcts", "none")

@@ -46,11 +46,16 @@ MODEL_DEFAULTS = {
     "danger_planes": 0,
     "critic": "shared",
     "student_head": False,
+    "student_trunk": "shared",
 }
 COMPUTE_DTYPES = ("auto", "float32", "bfloat16")
 #: ``model.critic``: shared (the paper: the value head reads the policy's trunk) | separate (the critic has a trunk
 #: of its own, the same layers, reading the observation: no other loss moves its features)
 CRITICS = ("shared", "separate")
+#: ``model.student_trunk``: shared (the student head reads the policy's ``hidden``, and its term trains that trunk) |
+#: separate (the student has a trunk of its own, the same layers, on ``observation``: its term moves only the student,
+#: and the acting policy learns exactly as without it)
+STUDENT_TRUNKS = ("shared", "separate")
 #: ``model.action_filter``: none (paper) | safe (the simulator's safe-action mask, env ``safe_mask``) | learned
 #: (the model's own :class:`SafetyNet` predicts that mask; for acting only, e.g. evaluation)
 ACTION_FILTERS = ("none", "safe", "learned")
@@ -122,6 +127,10 @@ def model_options(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
         raise ValueError(f"model.danger_planes must be an integer in 0..{DANGER_PLANES_MAX}, got {k!r}")
     if opts["critic"] not in CRITICS:
         raise ValueError(f"model.critic must be one of {list(CRITICS)}, got {opts['critic']!r}")
+    if opts["student_trunk"] not in STUDENT_TRUNKS:
+        raise ValueError(f"model.student_trunk must be one of {list(STUDENT_TRUNKS)}, got {opts['student_trunk']!r}")
+    if opts["student_trunk"] == "separate" and not opts["student_head"]:
+        raise ValueError("model.student_trunk=separate is the student's trunk: it needs model.student_head=true")
     t = opts["safety_threshold"]
     if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t < 1.0:
         raise ValueError(f"model.safety_threshold must be a number in (0, 1), got {t!r}")
@@ -284,7 +293,8 @@ def make_actor_critic(
     ``masked_actions`` is on).
     ``safety_net: true`` adds ``model.safety_net`` (:class:`SafetyNet`, its own parameters, ``observation ->
     safety_logits``); ``student_head: true`` adds ``model.student_head`` (a linear layer ``hidden ->
-    student_logits``, trained by ``algo.student_coeff``'s term, played by :func:`student_as_policy`);
+    student_logits``, trained by ``algo.student_coeff``'s term, played by :func:`student_as_policy`; with
+    ``student_trunk: separate`` a trunk of its own and that layer, ``observation -> student_logits``);
     ``action_filter: learned`` builds the unfiltered policy head, and the acting paths
     (:class:`pomrl.checkpoint.CheckpointPolicy`) mask it with :func:`learned_safe_mask`.
     ``compute_dtype`` (``auto`` | ``float32`` | ``bfloat16``) is the trunk's autocast type (:class:`Trunk`); the
@@ -334,14 +344,21 @@ def make_actor_critic(
         net = SafetyNet(planes=planes, actions=actions)
         model.safety_net = TensorDictModule(net, in_keys=["observation"], out_keys=["safety_logits"])
         model.safety_net.threshold = float(opts["safety_threshold"])
-    if opts["student_head"]:  # a second policy head on the shared hidden, moved by algo.student_coeff's term only
-        head = nn.Linear(opts["hidden"], actions)
-        model.student_head = TensorDictModule(head, in_keys=["hidden"], out_keys=["student_logits"])
+    if opts["student_head"]:  # a second policy head, moved by algo.student_coeff's term only
+        if opts["student_trunk"] == "separate":  # its own trunk on the observation; the teacher's never moves for it
+            net = nn.Sequential(make_trunk(opts, planes), nn.Linear(opts["hidden"], actions))
+            model.student_head = TensorDictModule(net, in_keys=["observation"], out_keys=["student_logits"])
+        else:  # on the shared hidden
+            head = nn.Linear(opts["hidden"], actions)
+            model.student_head = TensorDictModule(head, in_keys=["hidden"], out_keys=["student_logits"])
     return model
 
 
 #: the state-dict prefixes of the policy head's logits layer and of the student head (:func:`student_as_policy`)
 POLICY_LOGITS_KEY, STUDENT_HEAD_KEY = "module.1.module.0.module.", "student_head.module."
+#: the prefixes of the trunk, of a shared critic's value layer and of a separate critic's trunk and value layer
+TRUNK_KEY, SHARED_VALUE_KEY = "module.0.module.layers.", "module.2.module."
+CRITIC_TRUNK_KEY, CRITIC_VALUE_KEY = "module.2.module.0.layers.", "module.2.module.1."
 
 
 def student_as_policy(
@@ -351,13 +368,33 @@ def student_as_policy(
     value head as they are, the student head's layer in the policy head's place, the student head dropped) and
     its model config (``student_head: false``, ``action_filter: none``: the student learned to act without the
     filter). A plain :func:`make_actor_critic` network of that config loads them, so every acting path
-    (evaluation, the viewer, shipping) plays the student. ValueError for a network without a student head."""
-    if not model_options(model_cfg)["student_head"]:
+    (evaluation, the viewer, shipping) plays the student. ValueError for a network without a student head.
+
+    With ``student_trunk: separate`` the student's trunk takes the trunk's place too, and the critic keeps its own
+    features: a shared critic becomes a ``critic: separate`` one (the teacher's trunk and value layer), so the
+    exported network's value is the run's value, and a fine-tune from it starts with the run's critic."""
+    opts = model_options(model_cfg)
+    if not opts["student_head"]:
         raise ValueError("head=student needs a network trained with model.student_head=true")
-    out = {k: v for k, v in state_dict.items() if not k.startswith(STUDENT_HEAD_KEY)}
-    for name in ("weight", "bias"):
-        out[POLICY_LOGITS_KEY + name] = state_dict[STUDENT_HEAD_KEY + name]
-    return out, {**model_cfg, "student_head": False, "action_filter": "none"}
+    plain = {**model_cfg, "student_head": False, "student_trunk": "shared", "action_filter": "none"}
+    if opts["student_trunk"] == "shared":
+        out = {k: v for k, v in state_dict.items() if not k.startswith(STUDENT_HEAD_KEY)}
+        for name in ("weight", "bias"):
+            out[POLICY_LOGITS_KEY + name] = state_dict[STUDENT_HEAD_KEY + name]
+        return out, plain
+    out = {}
+    for key, value in state_dict.items():
+        if key.startswith(STUDENT_HEAD_KEY + "0.layers."):  # the student's trunk: the trunk
+            out[TRUNK_KEY + key.removeprefix(STUDENT_HEAD_KEY + "0.layers.")] = value
+        elif key.startswith(STUDENT_HEAD_KEY + "1."):  # its logits layer: the policy head's
+            out[POLICY_LOGITS_KEY + key.removeprefix(STUDENT_HEAD_KEY + "1.")] = value
+        elif key.startswith(TRUNK_KEY) and opts["critic"] == "shared":  # the teacher's trunk: the critic's
+            out[CRITIC_TRUNK_KEY + key.removeprefix(TRUNK_KEY)] = value
+        elif key.startswith(SHARED_VALUE_KEY) and opts["critic"] == "shared":
+            out[CRITIC_VALUE_KEY + key.removeprefix(SHARED_VALUE_KEY)] = value
+        elif not key.startswith((TRUNK_KEY, POLICY_LOGITS_KEY)):  # a separate critic, the safety net: as they are
+            out[key] = value
+    return out, {**plain, "critic": "separate"}
 
 
 class ActingPolicy(TensorDictModuleBase):

@@ -273,11 +273,12 @@ def student_loss(losses: A3CLosses, batch: TensorDictBase) -> tuple[torch.Tensor
     gradient from it) plus :func:`unsafe_hinge` (margin ``algo.student_margin``; 0 = the cross-entropy alone) on
     the env's ``safe_mask``, mean over the window's states: :func:`distill_loss`, :mod:`pomrl.distill`'s
     objective, on the teacher's own states while it learns.
-    Reads the trunk's ``hidden`` with its graph, so the trunk learns the features the student needs. Returns the
+    Reads the trunk's ``hidden`` with its graph, so the trunk learns the features the student needs (with
+    ``model.student_trunk: separate`` the student's own trunk reads ``observation`` instead). Returns the
     unweighted term and the logs ``student_ce``, ``student_hinge``, ``student_unsafe_mass`` (the student's mean
     probability of unsafe actions) and ``student_agreement`` (its argmax equals the teacher's)."""
     target = acting_probs(losses, batch)
-    logits = losses.student_head(batch.select("hidden")).get("student_logits")
+    logits = losses.student_head(batch.select(*losses.student_head.in_keys)).get("student_logits")
     loss, ce, hinge, unsafe = distill_loss(logits, target, batch.get("safe_mask"), losses.student_margin)
     agree = (logits.argmax(-1) == target.argmax(-1)).float().mean()
     logs = {
