@@ -111,7 +111,45 @@ def test_checkpoint_agent_bad_ckpt_or_mode_is_one_line(tmp_path):
         ([f"ckpt={tmp_path / 'missing'}"], "no such file or run directory"),
         ([f"ckpt={tmp_path}"], "neither final.pt nor last.pt"),
         ([f"ckpt={tmp_path}", "policy_mode=argmax"], "policy_mode must be greedy | sample"),
+        ([f"ckpt={tmp_path / 'missing'}", "temperature=0"], "temperature must be a finite number > 0, got 0"),
+        ([f"ckpt={tmp_path / 'missing'}", "temperature=-1.5"], "temperature must be a finite number > 0"),
+        ([f"ckpt={tmp_path / 'missing'}", "temperature=inf"], "temperature must be a finite number > 0"),
     ):
         with pytest.raises(ValueError, match=needle) as e:
             ev.make_agent("checkpoint", _compose("agent=checkpoint", *overrides))
         assert "\n" not in str(e.value)
+
+
+def test_temperature_divides_the_logits_and_leaves_greedy_alone(ckpt_dir):
+    """probs at temperature T == softmax(logits / T) == p^(1/T) renormalised; T = 1 is the trained policy;
+    the greedy policy and its games do not depend on T; a sharper sampled policy plays other games."""
+    from pomrl.sim.constants import STATE_SIZE
+    from pomrl.sim.generate import reset
+    from pomrl.sim.rng import make_rngs
+
+    rngs = make_rngs(5, 4)
+    states = np.zeros((4, STATE_SIZE), dtype=np.int16)
+    for g in range(4):
+        reset(states[g], rngs[g], 1)
+    base = load_policy(ckpt_dir).probs(states, np.array([0, 1, 0, 1])).double()
+    for t in (0.5, 2.0):
+        got = load_policy(ckpt_dir, temperature=t).probs(states, np.array([0, 1, 0, 1])).double()
+        want = base ** (1 / t) / (base ** (1 / t)).sum(-1, keepdim=True)
+        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-6)
+        assert not torch.allclose(got, base, atol=1e-3)  # an untrained network is not uniform: T matters
+    greedy = [
+        CheckpointAgent(str(ckpt_dir), temperature=t).play_games("static", 6, 2, "random_corners", "paper")
+        for t in (1.0, 0.3)
+    ]
+    assert greedy[0]["outcome"].tolist() == greedy[1]["outcome"].tolist()
+    assert greedy[0]["length"].tolist() == greedy[1]["length"].tolist()
+    sampled = [CheckpointAgent(str(ckpt_dir), sample=True, temperature=t) for t in (1.0, 0.3)]
+    games = [a.play_games("static", 6, 2, "random_corners", "paper") for a in sampled]
+    assert games[0]["length"].tolist() != games[1]["length"].tolist()
+
+
+def test_evaluate_reports_the_temperature(ckpt_dir, tmp_path):
+    cfg = _compose("agent=checkpoint", f"ckpt={ckpt_dir}", "policy_mode=sample", "temperature=0.5", "games=2")
+    rep = ev.evaluate(cfg, tmp_path)
+    assert rep["temperature"] == 0.5 and rep["policy_mode"] == "sample"
+    assert ev.evaluate(_compose("agent=checkpoint", f"ckpt={ckpt_dir}", "games=2"), tmp_path)["temperature"] == 1.0

@@ -17,6 +17,7 @@ streams the interrupted workers were in the middle of (Hogwild updates are not r
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Mapping
@@ -107,6 +108,17 @@ def find_checkpoint(path: str | os.PathLike) -> Path:
     raise ValueError(f"checkpoint {path}: no such file or run directory")
 
 
+def check_temperature(temperature: object) -> float:
+    """``temperature`` as a float; ValueError (one line) unless it is a finite number > 0."""
+    try:
+        t = float(temperature)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        t = math.nan
+    if isinstance(temperature, bool) or not math.isfinite(t) or t <= 0:
+        raise ValueError(f"temperature must be a finite number > 0, got {temperature!r}")
+    return t
+
+
 class CheckpointPolicy:
     """A trained policy as an agent: ``policy(states [B, S] int16, seats [B] or int) -> actions [B] int64``.
 
@@ -116,7 +128,9 @@ class CheckpointPolicy:
     tracker, so a caller needs no reset call; :meth:`reset` forces it. Row ``i`` of a call is slot ``i`` unless
     ``slots`` names the slots of the rows (a batched evaluation passes only its games still running).
     ``greedy=True`` takes the most likely action, else actions are sampled with the policy's own seeded
-    generator. ``masked`` / ``safe``: the network's ``model.masked_actions`` / ``model.action_filter == "safe"``
+    generator. ``temperature`` (> 0; 1 = the trained policy) divides the logits before the softmax, so a sampled
+    policy draws from ``softmax(logits / temperature)``: below 1 sharper, toward the greedy one (which it leaves
+    unchanged). ``masked`` / ``safe``: the network's ``model.masked_actions`` / ``model.action_filter == "safe"``
     inputs, computed here from the state (the safe-action mask of :mod:`pomrl.agents.safe_random`);
     ``learned_threshold``: the network's ``model.action_filter == "learned"`` (the policy acts within the actions
     its own ``safety_net`` calls safe, :func:`pomrl.models.actor_critic.learned_safe_mask`); ``danger_planes``:
@@ -136,8 +150,10 @@ class CheckpointPolicy:
         safe: bool = False,
         learned_threshold: float | None = None,
         danger_planes: int = 0,
+        temperature: float = 1.0,
     ) -> None:
         self.model = model.eval()
+        self.temperature = check_temperature(temperature)
         self.danger_planes = int(danger_planes)
         self.safe = safe
         self.learned = learned_threshold  # None, or the threshold of the model's SafetyNet filter
@@ -234,7 +250,7 @@ class CheckpointPolicy:
                 logits = logits.masked_fill(~allowed, float("-inf"))
         finally:
             torch.set_num_threads(threads)
-        return torch.softmax(logits, -1)
+        return torch.softmax(logits if self.temperature == 1.0 else logits / self.temperature, -1)
 
 
 def load_policy(
@@ -243,6 +259,7 @@ def load_policy(
     seed: int = 0,
     action_filter: str | None = None,
     head: str = "policy",
+    temperature: float = 1.0,
 ) -> CheckpointPolicy:
     """The policy stored in a training checkpoint or a shipped model (a file, or a run directory: its
     ``final.pt`` if present, else its ``last.pt``; :func:`find_checkpoint`).
@@ -252,12 +269,14 @@ def load_policy(
     (``none`` | ``safe`` | ``learned``) overrides the network's own ``model.action_filter`` (None keeps it), e.g.
     to play a policy trained with the safe-action filter without it, or within its own learned filter.
     ``head="student"`` plays the network's student head (``model.student_head``) instead, with no filter
-    (:func:`pomrl.models.actor_critic.student_as_policy`; ValueError for a network without one).
+    (:func:`pomrl.models.actor_critic.student_as_policy`; ValueError for a network without one). ``temperature``:
+    :class:`CheckpointPolicy`'s (checked before any file is read).
     """
     from .models.actor_critic import HEADS, student_as_policy
 
     if head not in HEADS:
         raise ValueError(f"head must be {' | '.join(HEADS)}, got {head!r}")
+    check_temperature(temperature)
     data = load_checkpoint(find_checkpoint(ckpt_path), kinds=tuple(KINDS))
     model_cfg = dict(data["config"].get("model", {}))
     if action_filter is not None:
@@ -265,11 +284,15 @@ def load_policy(
     weights = data["model"]
     if head == "student":
         weights, model_cfg = student_as_policy(weights, model_cfg)
-    return policy_from_weights(weights, model_cfg, greedy=greedy, seed=seed)
+    return policy_from_weights(weights, model_cfg, greedy=greedy, seed=seed, temperature=temperature)
 
 
 def policy_from_weights(
-    state_dict: Mapping[str, torch.Tensor], model_cfg: Mapping[str, Any], greedy: bool = True, seed: int = 0
+    state_dict: Mapping[str, torch.Tensor],
+    model_cfg: Mapping[str, Any],
+    greedy: bool = True,
+    seed: int = 0,
+    temperature: float = 1.0,
 ) -> CheckpointPolicy:
     """A :class:`CheckpointPolicy` on a fresh copy of the network ``model_cfg`` holding ``state_dict`` (a copy:
     the training run's shared weights may move on while it plays)."""
@@ -287,4 +310,5 @@ def policy_from_weights(
         if model_cfg.get("action_filter") == "learned"
         else None,
         danger_planes=int(model_cfg.get("danger_planes", 0) or 0),
+        temperature=temperature,
     )

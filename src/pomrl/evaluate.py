@@ -70,7 +70,9 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         )
     batched = hasattr(agent, "play_games") and isinstance(opp, BuiltinAgent)
     if cfg.agent == "checkpoint":
-        what += f" ({agent.ckpt}, {'sampled' if agent.sample else 'greedy'} policy{', batched' if batched else ''})"
+        temp = agent.policy.temperature
+        how = "sampled" + (f" at temperature {temp:g}" if temp != 1.0 else "") if agent.sample else "greedy"
+        what += f" ({agent.ckpt}, {how} policy{', batched' if batched else ''})"
     print(f"evaluate: {what} vs {cfg.opp.name}, {games} games, seed {cfg.seed}, {mode}", flush=True)
     _warm_up(agent, opp, str(cfg.env.start_mode))
     t0 = time.perf_counter()
@@ -96,6 +98,7 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "policy_mode": ("sample" if agent.sample else "greedy") if cfg.agent == "checkpoint" else None,
         "action_filter": ("safe" if agent.policy.safe else "none") if cfg.agent == "checkpoint" else None,
         "head": str(cfg.get("head") or "policy") if cfg.agent == "checkpoint" else None,
+        "temperature": agent.policy.temperature if cfg.agent == "checkpoint" else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {

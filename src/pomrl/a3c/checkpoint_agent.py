@@ -5,7 +5,8 @@ agent=checkpoint`` use.
 Imported by ``pomrl.agents.registry.make_agent("checkpoint", cfg)`` (its ``PLUGINS`` hook); reads ``cfg.ckpt`` (a
 checkpoint file, a shipped model, or a run directory, meaning its ``final.pt`` if present, else its ``last.pt``)
 and ``cfg.policy_mode`` (``greedy``, the default: the most likely action; ``sample``: draw from the softmax by
-inverse CDF with the game's own random stream, so a seeded evaluation is reproducible).
+inverse CDF with the game's own random stream, so a seeded evaluation is reproducible), and ``cfg.temperature``
+(1 by default; a sampled policy draws from ``softmax(logits / temperature)``).
 
 :func:`play_policy_batched` plays all games against a built-in opponent in lockstep: one network forward per
 step for every game still running, with play_match's per-game streams (game ``g``: board from stream ``3g``,
@@ -49,10 +50,19 @@ class CheckpointAgent:
     """``reset(seat, rng)`` / ``act(state) -> int`` around :class:`pomrl.checkpoint.CheckpointPolicy`, plus
     ``play_games`` (all games at once, :func:`play_policy_batched`)."""
 
-    def __init__(self, ckpt: str, sample: bool = False, action_filter: str | None = None, head: str = "policy") -> None:
+    def __init__(
+        self,
+        ckpt: str,
+        sample: bool = False,
+        action_filter: str | None = None,
+        head: str = "policy",
+        temperature: float = 1.0,
+    ) -> None:
         self.name = "checkpoint"
         self.ckpt = ckpt
-        self.policy = load_policy(ckpt, greedy=not sample, action_filter=action_filter, head=head)
+        self.policy = load_policy(
+            ckpt, greedy=not sample, action_filter=action_filter, head=head, temperature=temperature
+        )
         self.sample = sample
         self.seat = 0
         self.rng = np.zeros(1, dtype=np.uint64)
@@ -242,7 +252,10 @@ def make_checkpoint_agent(cfg: Any) -> CheckpointAgent:
     if action_filter is not None and action_filter not in ACTION_FILTERS:
         raise ValueError(f"action_filter must be null | {' | '.join(ACTION_FILTERS)}, got {action_filter!r}")
     head = cfg.get("head", "policy")  # load_policy checks it (policy | student) before reading the checkpoint
-    return CheckpointAgent(str(ckpt), sample=mode == "sample", action_filter=action_filter, head=head)
+    temperature = cfg.get("temperature", 1.0)  # and this (a finite number > 0)
+    return CheckpointAgent(
+        str(ckpt), sample=mode == "sample", action_filter=action_filter, head=head, temperature=temperature
+    )
 
 
 register_agent("checkpoint", make_checkpoint_agent)

@@ -19,6 +19,7 @@ policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sa
 action_filter: null         # agent=checkpoint: null = the network's own model.action_filter | none | safe (override,
                             # e.g. action_filter=none plays a policy trained with the safe-action filter without it)
 head: policy                # agent=checkpoint: policy | student (the model.student_head of a run trained with it: acts without any filter)
+temperature: 1.0            # agent=checkpoint, policy_mode=sample: draw from softmax(logits / temperature); 1 = the trained policy
 log_every: 10               # progress line on stderr every this many games (0: none)
 
 hydra:

@@ -14,6 +14,7 @@ agent: simple               # mcts | simple | static | random | safe_random | ch
 ckpt: null                  # checkpoint file (or run dir: its last.pt) for agent=checkpoint
 policy_mode: greedy         # agent=checkpoint: greedy (most likely action) | sample (from the game's stream)
 head: policy                # agent=checkpoint: policy | student (the model.student_head of a run trained with it, no filter)
+temperature: 1.0            # agent=checkpoint, policy_mode=sample: draw from softmax(logits / temperature); 1 = the trained policy
 seed: 0                     # boards and every agent's random stream derive from it (as in pomrl.evaluate)
 games: 1                    # number of games; game g puts the agent in seat `seat` (alternate: g % 2)
 seat: alternate             # alternate (game g: seat g % 2, so game 0 is agent 0 = blue) | 0 | 1
