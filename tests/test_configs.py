@@ -90,6 +90,9 @@ def test_the_families_differ_only_where_their_files_say():
     assert fast["demo"]["opponent_model"] == "simple"  # the recipe's demonstrator models the real opponent
 
 
+HINGE_PI = ("hinge_pi_r75", "hinge_pi_r150")
+
+
 def test_the_hinge_family_acts_unfiltered_and_learns_the_filter_as_a_label():
     """hinge_*: the recipe with no filter when acting, the hinge on the filter's unsafe actions, DAgger labels."""
     from omegaconf import OmegaConf
@@ -105,6 +108,11 @@ def test_the_hinge_family_acts_unfiltered_and_learns_the_filter_as_a_label():
     assert control["demo"].pop("planner") == "safe_random" and pi["demo"].pop("planner") == "uct"
     control.pop("hydra"), pi.pop("hydra")  # the variant's name in hydra's runtime choices
     assert control == pi  # the control differs from hinge_pi_r75 only in its labeller
+    budgets = [OmegaConf.to_container(_compose([f"variant={v}", "opp=static"]), resolve=True) for v in HINGE_PI]
+    for c, n in zip(budgets, (75, 150)):
+        assert c.pop("rollouts") == n and c["demo"].pop("rollouts") == n
+        c.pop("hydra")
+    assert budgets[0] == budgets[1]  # hinge_pi_r150 differs from hinge_pi_r75 only in its budget
 
 
 def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():
