@@ -382,16 +382,16 @@ def student_as_policy(
         for name in ("weight", "bias"):
             out[POLICY_LOGITS_KEY + name] = state_dict[STUDENT_HEAD_KEY + name]
         return out, plain
+    # old prefix -> new prefix: the student's trunk and logits layer take the trunk's and the policy head's places;
+    # a shared critic's features (the teacher's trunk) and value layer become a separate critic's
+    moves = {STUDENT_HEAD_KEY + "0.layers.": TRUNK_KEY, STUDENT_HEAD_KEY + "1.": POLICY_LOGITS_KEY}
+    if opts["critic"] == "shared":
+        moves |= {TRUNK_KEY: CRITIC_TRUNK_KEY, SHARED_VALUE_KEY: CRITIC_VALUE_KEY}
     out = {}
     for key, value in state_dict.items():
-        if key.startswith(STUDENT_HEAD_KEY + "0.layers."):  # the student's trunk: the trunk
-            out[TRUNK_KEY + key.removeprefix(STUDENT_HEAD_KEY + "0.layers.")] = value
-        elif key.startswith(STUDENT_HEAD_KEY + "1."):  # its logits layer: the policy head's
-            out[POLICY_LOGITS_KEY + key.removeprefix(STUDENT_HEAD_KEY + "1.")] = value
-        elif key.startswith(TRUNK_KEY) and opts["critic"] == "shared":  # the teacher's trunk: the critic's
-            out[CRITIC_TRUNK_KEY + key.removeprefix(TRUNK_KEY)] = value
-        elif key.startswith(SHARED_VALUE_KEY) and opts["critic"] == "shared":
-            out[CRITIC_VALUE_KEY + key.removeprefix(SHARED_VALUE_KEY)] = value
+        old = next((p for p in moves if key.startswith(p)), None)
+        if old is not None:
+            out[moves[old] + key.removeprefix(old)] = value
         elif not key.startswith((TRUNK_KEY, POLICY_LOGITS_KEY)):  # a separate critic, the safety net: as they are
             out[key] = value
     return out, {**plain, "critic": "separate"}
