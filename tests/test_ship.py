@@ -156,3 +156,11 @@ def test_a_resumed_runs_continuations_are_read_from_its_train_log(tmp_path):
         "python -m pomrl.train resume=r time_limit_s=20",
         "python -m pomrl.train resume=r time_limit_s=30",
     ]
+    # continuations that stopped before training (an error line, or straight to the next one) are not counted
+    log += [f"{RESUMED}python -m pomrl.train resume=r time_limit_s=25", "pomrl.train: error: metrics.csv: ..."]
+    log += [f"{RESUMED}python -m pomrl.train resume=r time_limit_s=30", f"{RESUMED}python -m pomrl.train resume=r x=1"]
+    (tmp_path / "train.log").write_text("\n".join([*log, "[30s] frames 300"]))
+    assert resume_commands(tmp_path) == [
+        "python -m pomrl.train resume=r time_limit_s=20",
+        "python -m pomrl.train resume=r x=1",
+    ]

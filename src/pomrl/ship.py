@@ -11,10 +11,12 @@ suicides, mean length, seed, and the ``pomrl.evaluate`` command that reproduces 
 resolved config.
 
 The weights are the run's ``final.pt`` (else ``last.pt``), or the file named by ``--checkpoint`` (``best.pt``: the
-weights that ``eval_select`` chose). The evaluation is the run's own end-of-run evaluation (``eval.json``; for
-``best.pt`` its ``best.test``) when it is of those weights (same frame count); otherwise (an older run,
-``eval_games=0``, a run stopped by SIGKILL) it is played here with the run's evaluation settings (200 games by
-default, both modes).
+weights that ``eval_select`` chose). A run that evaluates its student head (``eval_head: student``) ships the
+student: the plain network of :func:`pomrl.models.actor_critic.student_as_policy`, acting with no filter (the
+card's ``source.head``), so every loader plays the agent that the run evaluated. The evaluation is the run's own
+end-of-run evaluation (``eval.json``; for ``best.pt`` its ``best.test``) when it is of those weights (same frame
+count); otherwise (an older run, ``eval_games=0``, a run stopped by SIGKILL) it is played here with the run's
+evaluation settings (200 games by default, both modes).
 The names of the shipped agents are ``pi_a3c_static``, ``pi_a3c_simple``, ``a3c_static`` and ``a3c_simple``.
 """
 
@@ -50,14 +52,21 @@ def train_command(run_dir: Path) -> str | None:
 
 
 def resume_commands(run_dir: Path) -> list[str]:
-    """The commands that continued the run (``resume=``), in order, from its ``train.log``; [] when none."""
+    """The commands that continued the run (``resume=``), in order, from its ``train.log``; [] when none. A
+    continuation that stopped before training (its next line another continuation, or ``pomrl.train: error:``)
+    is not one."""
     from .cli import RESUMED
 
     try:
         lines = (run_dir / "train.log").read_text().splitlines()
     except OSError:
         return []
-    return [line[len(RESUMED) :] for line in lines if line.startswith(RESUMED)]
+    after = [*lines[1:], ""]
+    return [
+        line[len(RESUMED) :]
+        for line, nxt in zip(lines, after)
+        if line.startswith(RESUMED) and not nxt.startswith((RESUMED, "pomrl.train: error:"))
+    ]
 
 
 def teacher_record(teacher: str | Path | None, search: dict[str, Any] | None = None) -> dict[str, Any] | None:
@@ -147,20 +156,29 @@ def ship(
     pt, card_path = out / f"{name}.pt", out / f"{name}.json"
     if not force and (pt.exists() or card_path.exists()):
         raise ValueError(f"{pt} or {card_path} exists already (pass --force to replace them)")
-    cfg, counters = data["config"], dict(data["counters"])
+    cfg, counters, weights = data["config"], dict(data["counters"]), data["model"]
     frames = int(counters.get("frames", 0))
+    student = cfg.get("eval_head", "policy") == "student"
+    if student:  # the run's agent is its student head: shipped as the plain network that plays it, no filter
+        from .models.actor_critic import student_as_policy
+
+        weights, model_cfg = student_as_policy(weights, cfg["model"])
+        cfg = {**cfg, "model": model_cfg, "eval_head": "policy"}
     out.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(pt, {"kind": "model", "model": data["model"], "config": cfg, "counters": counters})
+    save_checkpoint(pt, {"kind": "model", "model": weights, "config": cfg, "counters": counters})
 
     entry = run_eval_entry(run_dir, frames, src.name)
     evaluated_here = entry is None
     if entry is None:
         ecfg = dict(cfg, eval_games=int(cfg.get("eval_games") or 200), eval_modes=["greedy", "sample"])
         log(f"pomrl.ship: {run_dir} has no evaluation of {src.name}; playing {ecfg['eval_games']} games per mode")
-        entry = run_evaluation(ecfg, data["model"], lambda: False, run_dir, checkpoint=src.name)
+        entry = run_evaluation(ecfg, weights, lambda: False, run_dir, checkpoint=src.name)
+    filt = None if student else cfg.get("eval_action_filter")  # the filter the evaluation acted with, if not its own
     for mode in entry["modes"]:  # the command that reproduces the numbers on the shipped file
         e = entry[mode]
-        e["command"] = eval_command(str(pt), entry["opp"], entry["games"], entry["seed"], **_modes(entry), mode=mode)
+        e["command"] = eval_command(
+            str(pt), entry["opp"], entry["games"], entry["seed"], **_modes(entry), mode=mode, action_filter=filt
+        )
     blob = pt.read_bytes()
     card = {
         "name": name,
@@ -178,7 +196,7 @@ def ship(
         "wall_s": counters.get("wall_s"),
         "train_command": train_command(run_dir),
         **({"resume_commands": resumed} if (resumed := resume_commands(run_dir)) else {}),
-        "source": {"run_dir": str(run_dir), "checkpoint": src.name},
+        "source": {"run_dir": str(run_dir), "checkpoint": src.name, **({"head": "student"} if student else {})},
         **({"teacher": teacher_record(cfg.get("teacher"), cfg.get("demo"))} if cfg.get("teacher") else {}),
         "eval": {**entry, "played_by": "pomrl.ship" if evaluated_here else "the training run (eval.json)"},
         "metrics_last_row": last_training_row(run_dir),

@@ -121,7 +121,11 @@ def hydra_main(dcfg: DictConfig) -> None:
         stream = Tee(sys.stderr, log)
         if ckpt is not None:  # config.yaml keeps the first command; each continuation is recorded here
             print(f"{RESUMED}{shlex.join(job_command())}", file=stream, flush=True)
-        result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
+        try:
+            result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
+        except ValueError as e:  # a run that cannot start (e.g. a metrics.csv with a column this version lacks)
+            print(f"pomrl.train: error: {' '.join(str(e).split())}", file=stream, flush=True)
+            sys.exit(2)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(
             f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "

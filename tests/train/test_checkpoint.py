@@ -109,6 +109,16 @@ def test_episode_window_and_csv_append(tmp_path):
     path.write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match="columns differ"):
         CSVWriter(path)
+    assert path.read_text() == "a,b\n1,2\n"  # a refused file is left as it was
+    # a file of an older version (fewer columns) gets this version's header, its rows kept
+    old_columns = [c for c in COLUMNS if c != "train/reward_mean"]
+    path.write_text(",".join(old_columns) + "\n" + ",".join("7" if c == "frames" else "" for c in old_columns) + "\n")
+    out = CSVWriter(path)
+    out.write({"frames": 30, "train/reward_mean": 0.25})
+    out.close()
+    m = read_metrics(path)
+    assert list(m) == COLUMNS and m["frames"].tolist() == [7.0, 30.0] and not path.with_name("metrics.csv.tmp").exists()
+    assert np.isnan(m["train/reward_mean"][0]) and m["train/reward_mean"][1] == 0.25
 
 
 def test_load_policy_acts_on_states_greedy_and_sampled(tmp_path):

@@ -175,6 +175,14 @@ def test_resume_continues_from_the_checkpoint_and_refuses_a_changed_config(tiny_
     assert load_checkpoint(run / "last.pt")["counters"]["frames"] >= 6000
     assert resume_commands(run)[-1] == shlex.join(["python", "-m", "pomrl.train", "total_frames=6000", f"resume={run}"])
 
+    # a metrics.csv with a column this version does not write stops the resume with one line, the file untouched
+    text = (run / "metrics.csv").read_text().replace("frames,", "frames,gone/metric,", 1)
+    (run / "metrics.csv").write_text(text)
+    p = train_cli(["total_frames=8000", f"resume={run}"], run.parent)
+    assert p.returncode == 2 and "its columns differ from this version's metrics" in p.stderr
+    assert "Traceback" not in p.stderr and (run / "metrics.csv").read_text() == text
+    assert resume_commands(run)[-1].endswith("total_frames=6000 resume=" + str(run))  # the failed one is not counted
+
 
 def test_failing_worker_stops_the_run_with_its_traceback(tmp_path):
     from pomrl.a3c.runner import run_training

@@ -174,5 +174,23 @@ def test_a_student_run_evaluates_its_student_and_pomrl_evaluate_replays_it(tmp_p
     assert not load_policy(tmp_path, head="student").safe
     with pytest.raises(ValueError, match="head must be policy | student, got 'x'"):
         load_policy(tmp_path, head="x")
+
+    # shipping the run ships its student, as the plain network that plays it (no filter, no head= needed)
+    from pomrl.checkpoint import KINDS, load_checkpoint
+    from pomrl.ship import ship
+
+    card = json.loads(ship(tmp_path, "student", out=tmp_path / "models", log=lambda *_: None).read_text())
+    assert card["source"]["head"] == "student" and card["eval"]["head"] == "student"
+    assert card["eval"]["sample"]["mean_reward"] == entry["sample"]["mean_reward"]  # the run's own evaluation
+    command = card["eval"]["sample"]["command"]
+    assert "head=" not in command and "action_filter" not in command and "models/student.pt" in command
+    shipped = load_checkpoint(tmp_path / "models" / "student.pt", kinds=tuple(KINDS))
+    final = load_checkpoint(tmp_path / "final.pt")
+    want, want_cfg = student_as_policy(final["model"], final["config"]["model"])
+    assert shipped["config"]["model"] == want_cfg and shipped["config"]["eval_head"] == "policy"
+    assert want_cfg["action_filter"] == "none" and not want_cfg["student_head"]
+    assert shipped["model"].keys() == want.keys()
+    assert all(torch.equal(shipped["model"][k], want[k]) for k in want)
+    assert not load_policy(tmp_path / "models" / "student.pt").safe
     with pytest.raises(ValueError, match="head must be policy | student, got 'x'"):  # checked before any file is read
         load_policy(tmp_path / "missing", head="x")

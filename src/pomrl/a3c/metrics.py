@@ -295,7 +295,11 @@ def adam_step_sizes(optimizer, layers: Mapping[str, list]) -> dict[str, float]:
 
 
 class CSVWriter:
-    """Append rows to ``path`` (header written only when the file is new or empty); flushed every row."""
+    """Append rows to ``path`` (header written only when the file is new or empty); flushed every row.
+
+    A file written by a version with fewer columns (a run resumed after metrics were added) is first rewritten
+    with this version's header, its old rows kept and the new columns empty (to a temporary file, then renamed
+    over it); a file with a column this version does not write is refused (ValueError, one line)."""
 
     def __init__(self, path: str | os.PathLike, columns: Iterable[str] = COLUMNS) -> None:
         self.path = Path(path)
@@ -305,12 +309,25 @@ class CSVWriter:
             with open(self.path, newline="") as f:
                 header = next(csv.reader(f), [])
             if header != self.columns:
-                raise ValueError(f"{self.path}: its columns differ from this version's metrics; not appending")
+                if not header or set(header) - set(self.columns):
+                    raise ValueError(f"{self.path}: its columns differ from this version's metrics; not appending")
+                self._add_columns()
         self.file = open(self.path, "a", newline="")
         self.writer = csv.DictWriter(self.file, fieldnames=self.columns)
         if new:
             self.writer.writeheader()
             self.file.flush()
+
+    def _add_columns(self) -> None:
+        """Rewrite the file with this version's columns (old rows kept, new cells empty), atomically."""
+        with open(self.path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.columns, restval="")
+            writer.writeheader()
+            writer.writerows(rows)
+        os.replace(tmp, self.path)
 
     def write(self, row: Mapping[str, float]) -> None:
         self.writer.writerow({k: _fmt(row.get(k, math.nan)) for k in self.columns})
