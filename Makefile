@@ -8,7 +8,7 @@ TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
 # paper aliases and run knobs (empty = the config's default); `make train` trains src/pomrl/conf/variant/$(variant).yaml
-variant ?= fast_static
+variant ?= fast_student_15min
 opp ?=
 k ?=
 rollouts ?=
@@ -56,7 +56,7 @@ conformance: $(STAMP) ## replay the bundled reference traces through the simulat
 	$(PY) -m pomrl.sim.conformance $$(ls tests/data/*.jsonl.gz | grep -v decisions)
 	$(PY) -m pomrl.agents.conformance tests/data/simple_agent_decisions.jsonl.gz
 
-train: $(STAMP) ## train the recipe (variant=fast_static, 15 min): make train [opp=simple k=1 seed=1 variant=paper_pi_a3c_r75 ARGS="..."]
+train: $(STAMP) ## train the recipe (variant=fast_student_15min, 15 min; evaluated with no filter): make train [opp=simple k=1 seed=1 variant=paper_pi_a3c_r75 ARGS="..."]
 	$(PY) -m pomrl.train variant=$(variant) $(OVR) $(ARGS)
 
 distill: $(STAMP) ## teach a filtered policy to act without the filter: make distill TEACHER=runs/<run> [ARGS="time_limit_s=1800 seed=1"]

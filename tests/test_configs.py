@@ -123,6 +123,27 @@ def test_presets_pick_their_opponent_and_budget_but_the_command_line_wins():
     assert _compose(["variant=fast_simple"]).opp.name == "simple"
 
 
+def test_make_trains_front_door_is_the_one_run_student_on_15_minutes_and_takes_the_paper_aliases():
+    import re
+
+    from omegaconf import OmegaConf
+
+    from pomrl.a3c.config import validate_train_config
+
+    makefile = (CONF.parents[2] / "Makefile").read_text()
+    assert re.search(r"^variant \?= fast_student_15min$", makefile, re.M)  # `make train` with no arguments
+    door = OmegaConf.to_container(_compose(["variant=fast_student_15min"]), resolve=True)
+    student = OmegaConf.to_container(_compose(["variant=fast_student"]), resolve=True)
+    assert door.pop("time_limit_s") == 900 and student.pop("time_limit_s") == 3600
+    door.pop("hydra"), student.pop("hydra")
+    assert door == student  # the front door is fast_student on make train's 15 minutes
+    assert door["opp"]["name"] == "static" and door["k"] == 0 and door["algo"]["entropy_coeff"] == 0.001
+    assert door["eval_head"] == "student" and door["model"]["action_filter"] == "safe"  # the student acts unfiltered
+    c = _compose(["variant=fast_student_15min", "opp=static", "k=3"])  # the brief's `make train opp=static k=3`
+    assert c.k == 3 and c.workers == 4 and c.time_limit_s == 900
+    validate_train_config(OmegaConf.to_container(c, resolve=True))
+
+
 OPTION_VARIANTS = {  # issue 12's options on PI-A3C: each differs from fast_pi_r75 only in its own keys
     "fast_pi_visits": {"algo.imitation_target": "visits"},  # at the default temperature 1: the raw visits
     "fast_pi_values": {"algo.imitation_target": "values", "algo.imitation_temperature": 0.1},

@@ -6,6 +6,7 @@
 # learns as fast_static does; the run's evaluations play the student (eval_head=student).
 # docs/results.md, "The filter as a teacher in one run": a student on the teacher's trunk (model.student_trunk=shared)
 # reached +0.37 after 60 minutes, its teacher held back; with its own trunk, the figures are in that section.
+# `make train` runs this preset for 15 minutes (variant=fast_student_15min).
 defaults:
   - fast_static
   - _self_
@@ -15,6 +16,7 @@ model:
   student_head: true      # DEVIATION: a second policy network: the one the evaluations play
   student_trunk: separate # its own trunk on the observation: its term never reaches the acting policy's trunk
 algo:
+  entropy_coeff: 0.001    # DEVIATION: a tenth of the paper's 0.01: a sharper teacher for the student (results.md "A sharper teacher")
   student_coeff: 1.0      # weight of the student's term (cross-entropy + hinge), on every worker
   student_margin: 10.0    # the hinge's margin (pomrl.distill's default): each unsafe logit 10 below the safe ones
 eval_head: student        # the evaluations (eval.json, the eval: line) play the student, with no filter
