@@ -119,6 +119,11 @@ def test_episode_window_and_csv_append(tmp_path):
     m = read_metrics(path)
     assert list(m) == COLUMNS and m["frames"].tolist() == [7.0, 30.0] and not path.with_name("metrics.csv.tmp").exists()
     assert np.isnan(m["train/reward_mean"][0]) and m["train/reward_mean"][1] == 0.25
+    bad = ",".join(old_columns) + "\n" + ",".join(["1"] * (len(old_columns) + 1)) + "\n"  # one cell too many
+    path.write_text(bad)
+    with pytest.raises(ValueError, match="a row has more cells than its header"):
+        CSVWriter(path)
+    assert path.read_text() == bad and not path.with_name("metrics.csv.tmp").exists()
 
 
 def test_load_policy_acts_on_states_greedy_and_sampled(tmp_path):

@@ -323,10 +323,14 @@ class CSVWriter:
         with open(self.path, newline="") as f:
             rows = list(csv.DictReader(f))
         tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self.columns, restval="")
-            writer.writeheader()
-            writer.writerows(rows)
+        try:
+            with open(tmp, "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=self.columns, restval="")
+                writer.writeheader()
+                writer.writerows(rows)
+        except ValueError:  # a row with more cells than its header: the file is left as it was
+            tmp.unlink(missing_ok=True)
+            raise ValueError(f"{self.path}: a row has more cells than its header; not appending") from None
         os.replace(tmp, self.path)
 
     def write(self, row: Mapping[str, float]) -> None:
