@@ -163,7 +163,7 @@ def ship(
         from .models.actor_critic import student_as_policy
 
         weights, model_cfg = student_as_policy(weights, cfg["model"])
-        cfg = {**cfg, "model": model_cfg, "eval_head": "policy"}
+        cfg = {**cfg, "model": model_cfg, "eval_head": "policy", "eval_action_filter": None}
     out.mkdir(parents=True, exist_ok=True)
     save_checkpoint(pt, {"kind": "model", "model": weights, "config": cfg, "counters": counters})
 
@@ -173,7 +173,7 @@ def ship(
         ecfg = dict(cfg, eval_games=int(cfg.get("eval_games") or 200), eval_modes=["greedy", "sample"])
         log(f"pomrl.ship: {run_dir} has no evaluation of {src.name}; playing {ecfg['eval_games']} games per mode")
         entry = run_evaluation(ecfg, weights, lambda: False, run_dir, checkpoint=src.name)
-    filt = None if student else cfg.get("eval_action_filter")  # the filter the evaluation acted with, if not its own
+    filt = cfg.get("eval_action_filter")  # the filter the evaluation acted with, when not the model's own
     for mode in entry["modes"]:  # the command that reproduces the numbers on the shipped file
         e = entry[mode]
         e["command"] = eval_command(

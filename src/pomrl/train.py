@@ -20,7 +20,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from .cli import RESUMED, Tee, check_choices_or_exit, remove_if_empty
+from .cli import RESUMED, Tee, check_choices_or_exit, fail, remove_if_empty
 from .config import AUTO, CONF_DIR, check_renamed, normalise
 from .config import check_group_choices as _check_choices
 
@@ -108,9 +108,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors
         if made_by_hydra:
             remove_if_empty(run_dir)
-        msg = " ".join(str(e).split())
-        print(f"pomrl.train: error: {msg}", file=sys.stderr)
-        sys.exit(2)
+        fail(" ".join(str(e).split()), "pomrl.train")
 
     if ckpt is None:
         header = f"# pomrl.train config (resolved); command: {shlex.join(job_command())}\n"
@@ -124,8 +122,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         try:
             result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
         except ValueError as e:  # a run that cannot start (e.g. a metrics.csv with a column this version lacks)
-            print(f"pomrl.train: error: {' '.join(str(e).split())}", file=stream, flush=True)
-            sys.exit(2)
+            fail(" ".join(str(e).split()), "pomrl.train", file=stream)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(
             f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "
