@@ -41,7 +41,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from .cli import Tee, check_choices_or_exit, remove_if_empty
+from .cli import Tee, check_choices_or_exit, fail, remove_if_empty
 from .config import CONF_DIR
 from .objectives.a3c import distill_loss
 
@@ -471,8 +471,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         opponent_id(cfg["opp"])
     except Exception as e:
         remove_if_empty(run_dir)  # undo Hydra's early mkdir: a bad config writes nothing
-        print(f"pomrl.distill: error: {' '.join(str(e).split())}", file=sys.stderr)
-        sys.exit(2)
+        fail(e, "pomrl.distill")
     cmd = shlex.join(["python", "-m", "pomrl.distill", *HydraConfig.get().overrides.task])
     header = f"# pomrl.distill config (resolved); command: {cmd}\n"
     (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(cfg))

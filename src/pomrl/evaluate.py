@@ -98,7 +98,8 @@ def evaluate(cfg: Any, output_dir: str | Path) -> dict[str, Any]:
         "policy_mode": ("sample" if agent.sample else "greedy") if cfg.agent == "checkpoint" else None,
         "action_filter": ("safe" if agent.policy.safe else "none") if cfg.agent == "checkpoint" else None,
         "head": str(cfg.get("head") or "policy") if cfg.agent == "checkpoint" else None,
-        "temperature": agent.policy.temperature if cfg.agent == "checkpoint" else None,
+        # the sampled policy's temperature; none for the greedy one, which plays the argmax at any temperature
+        "temperature": agent.policy.temperature if cfg.agent == "checkpoint" and agent.sample else None,
         "summary": summ,
         "wall_s": wall,
         "per_game": {

@@ -28,7 +28,6 @@ import json
 import math
 import re
 import shlex
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -163,7 +162,8 @@ def ship(
         from .models.actor_critic import student_as_policy
 
         weights, model_cfg = student_as_policy(weights, cfg["model"])
-        cfg = {**cfg, "model": model_cfg, "eval_head": "policy", "eval_action_filter": None}
+        algo = {**cfg["algo"], "student_coeff": 0.0}  # the exported network has no student head left to train
+        cfg = {**cfg, "model": model_cfg, "algo": algo, "eval_head": "policy", "eval_action_filter": None}
     out.mkdir(parents=True, exist_ok=True)
     save_checkpoint(pt, {"kind": "model", "model": weights, "config": cfg, "counters": counters})
 
@@ -217,6 +217,7 @@ def _modes(entry: dict[str, Any]) -> dict[str, str]:
 def main(argv: list[str] | None = None) -> None:
     """Entry point (see the module docstring); exit status 2 with one line on a bad argument."""
     from .a3c.runner import eval_lines_of
+    from .cli import fail
 
     p = argparse.ArgumentParser(prog="python -m pomrl.ship", description=__doc__.splitlines()[0])
     p.add_argument("run_dir", help="the training run directory (its final.pt, else last.pt)")
@@ -228,8 +229,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         card_path = ship(args.run_dir, args.name, args.out, args.force, checkpoint=args.checkpoint)
     except ValueError as e:
-        print(f"pomrl.ship: error: {' '.join(str(e).split())}", file=sys.stderr)
-        sys.exit(2)
+        fail(e, "pomrl.ship")
     card = json.loads(card_path.read_text())
     print(f"pomrl.ship: wrote {card_path.with_suffix('.pt')} ({card['bytes']:,} bytes) and {card_path}")
     for line in eval_lines_of(card["eval"]):

@@ -108,7 +108,7 @@ def hydra_main(dcfg: DictConfig) -> None:
     except Exception as e:  # ValueError from validation, omegaconf interpolation errors
         if made_by_hydra:
             remove_if_empty(run_dir)
-        fail(" ".join(str(e).split()), "pomrl.train")
+        fail(e, "pomrl.train")
 
     if ckpt is None:
         header = f"# pomrl.train config (resolved); command: {shlex.join(job_command())}\n"
@@ -122,7 +122,7 @@ def hydra_main(dcfg: DictConfig) -> None:
         try:
             result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
         except ValueError as e:  # a run that cannot start (e.g. a metrics.csv with a column this version lacks)
-            fail(" ".join(str(e).split()), "pomrl.train", file=stream)
+            fail(e, "pomrl.train", file=stream)
         reward = (result.last_row or {}).get("train/reward_mean", float("nan"))
         print(
             f"pomrl.train: {result.status}: {result.frames:,} frames, {result.episodes:,} episodes, "

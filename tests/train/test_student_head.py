@@ -188,6 +188,8 @@ def test_a_student_run_evaluates_its_student_and_pomrl_evaluate_replays_it(tmp_p
     final = load_checkpoint(tmp_path / "final.pt")
     want, want_cfg = student_as_policy(final["model"], final["config"]["model"])
     assert shipped["config"]["model"] == want_cfg and shipped["config"]["eval_head"] == "policy"
+    assert shipped["config"]["algo"]["student_coeff"] == 0.0 and final["config"]["algo"]["student_coeff"] > 0
+    validate_train_config(shipped["config"])  # a valid config as it stands: no student term without a student head
     assert want_cfg["action_filter"] == "none" and not want_cfg["student_head"]
     assert shipped["model"].keys() == want.keys()
     assert all(torch.equal(shipped["model"][k], want[k]) for k in want)

@@ -59,7 +59,7 @@ import numpy as np
 from numba import njit
 
 from ..agents.memory import MEM_PERSISTENT, MEMORY_SIZE
-from ..agents.policy import OPPONENTS, RANDOM
+from ..agents.policy import OPPONENTS, RANDOM, STATIC
 from ..agents.policy import act as agent_act
 from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
@@ -292,9 +292,44 @@ def _sample(probs, rng):
     return NUM_ACTIONS - 1
 
 
+# The two rollout loops of the common opponent models, each without the opponent model's dispatch: the same draws
+# in the same order as :func:`_rollout`'s general loop, which numba compiles to a slower loop even when the branch
+# taken is the cheap one (any branch inside these loops costs about as much; docs/benchmarks.md, "The rollout
+# loops without the opponent model's dispatch").
+
+
+@njit(cache=True)
+def _random_rollout(st, seat, d, depth, tie_mode, rng, sim_ws):
+    """:func:`_rollout` with both players uniform (the paper): the searcher's draw, then the opponent's."""
+    while d < depth:
+        a_me = randint(rng, NUM_ACTIONS)
+        a_op = randint(rng, NUM_ACTIONS)
+        _step_pair(st=st, seat=seat, a_me=a_me, a_op=a_op, sim_ws=sim_ws)
+        d += 1
+        if is_done(st):
+            return float(reward(st, seat, tie_mode))
+    return 0.0
+
+
+@njit(cache=True)
+def _static_rollout(st, seat, d, depth, tie_mode, rng, sim_ws):
+    """:func:`_rollout` with a uniform searcher and the static opponent (it always stops, alive or not)."""
+    while d < depth:
+        a_me = randint(rng, NUM_ACTIONS)
+        _step_pair(st=st, seat=seat, a_me=a_me, a_op=0, sim_ws=sim_ws)
+        d += 1
+        if is_done(st):
+            return float(reward(st, seat, tie_mode))
+    return 0.0
+
+
 @njit(cache=True)
 def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_idx, opp_val):
     """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
+    if opp_kind == RANDOM and not use_probs:
+        return _random_rollout(st=st, seat=seat, d=d, depth=depth, tie_mode=tie_mode, rng=rng, sim_ws=sim_ws)
+    if opp_kind == STATIC and not use_probs:
+        return _static_rollout(st=st, seat=seat, d=d, depth=depth, tie_mode=tie_mode, rng=rng, sim_ws=sim_ws)
     while d < depth:
         a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
         a_op = _opp_action(
