@@ -152,9 +152,12 @@ def test_evaluate_reports_the_temperature(ckpt_dir, tmp_path):
     cfg = _compose("agent=checkpoint", f"ckpt={ckpt_dir}", "policy_mode=sample", "temperature=0.5", "games=2")
     rep = ev.evaluate(cfg, tmp_path)
     assert rep["temperature"] == 0.5 and rep["policy_mode"] == "sample"
-    assert ev.evaluate(_compose("agent=checkpoint", f"ckpt={ckpt_dir}", "policy_mode=sample", "games=2"), tmp_path)[
-        "temperature"
-    ] == 1.0
+    assert (
+        ev.evaluate(_compose("agent=checkpoint", f"ckpt={ckpt_dir}", "policy_mode=sample", "games=2"), tmp_path)[
+            "temperature"
+        ]
+        == 1.0
+    )
     # the greedy policy plays the argmax whatever the temperature (test above): its report names none
     greedy = ev.evaluate(_compose("agent=checkpoint", f"ckpt={ckpt_dir}", "temperature=0.5", "games=2"), tmp_path)
     assert greedy["policy_mode"] == "greedy" and greedy["temperature"] is None
