@@ -15,12 +15,20 @@ __all__ = ["Tee", "check_choices_or_exit", "fail", "remove_if_empty"]
 RESUMED = "pomrl.train: resumed; command: "  # train.log's line per continuation (config.yaml keeps the first command)
 
 
+def error_prefix(prog: str = "") -> str:
+    """The start of :func:`fail`'s line: ``<prog>: error: `` (``error: `` without a prog)."""
+    return f"{prog + ': ' if prog else ''}error: "
+
+
+TRAIN_ERROR = error_prefix("pomrl.train")  # train.log's line of a continuation that stopped before training
+
+
 def fail(msg, prog: str = "", file=None) -> None:
     """Print the one-line error ``[prog: ]error: msg`` on ``file`` (default stderr; a run's :class:`Tee` puts it in
     its log too) and exit with status 2. ``msg`` (a string or an exception) is folded onto one line: every run of
     whitespace, newlines included, becomes one space."""
     line = " ".join(str(msg).split())
-    print(f"{prog + ': ' if prog else ''}error: {line}", file=file or sys.stderr, flush=True)
+    print(f"{error_prefix(prog)}{line}", file=file or sys.stderr, flush=True)
     sys.exit(2)
 
 

@@ -54,7 +54,7 @@ def resume_commands(run_dir: Path) -> list[str]:
     """The commands that continued the run (``resume=``), in order, from its ``train.log``; [] when none. A
     continuation that stopped before training (its next line another continuation, or ``pomrl.train: error:``)
     is not one."""
-    from .cli import RESUMED
+    from .cli import RESUMED, TRAIN_ERROR
 
     try:
         lines = (run_dir / "train.log").read_text().splitlines()
@@ -64,7 +64,7 @@ def resume_commands(run_dir: Path) -> list[str]:
     return [
         line[len(RESUMED) :]
         for line, nxt in zip(lines, after)
-        if line.startswith(RESUMED) and not nxt.startswith((RESUMED, "pomrl.train: error:"))
+        if line.startswith(RESUMED) and not nxt.startswith((RESUMED, TRAIN_ERROR))
     ]
 
 
