@@ -9,7 +9,8 @@ says so in its commit).
 Cases: the paper's random opponent at 75 and 150 rollouts, each built-in opponent model, a separate rollout model,
 the learned model (fixed weights), the safe root filter, the reference tie mode, other depth / C, network-biased
 rollouts (the split descend / finish path), per-game budgets, caller streams and two calls in a row (the streams
-advance). Positions: three boards from the simulator's ``reset`` advanced by 0, 9 and 23 fixed random steps.
+advance); safe rollouts (``rollout_self="safe_random"``, recorded when they were added). Positions: three boards
+from the simulator's ``reset`` advanced by 0, 9 and 23 fixed random steps.
 """
 
 from __future__ import annotations
@@ -92,6 +93,8 @@ CASES = {
     "biased_budgets": {"rollouts": 75, "budgets": [150, 7, 75], "max_rollouts": 150, "policy": True},
     "caller_streams_75": {"rollouts": 75, "rngs": 3},
     "second_call_75": {"rollouts": 75, "calls": 2},
+    "safe_rollouts_75": {"rollouts": 75, "rollout_self": "safe_random"},
+    "safe_rollouts_static_150": {"rollouts": 150, "rollout_self": "safe_random", "opponent": "static"},
 }
 
 
@@ -191,6 +194,17 @@ EXPECTED: dict[str, dict] = {
         "action": [3, 1, 3],
         "visits": [[8, 10, 14, 20, 12, 11], [10, 23, 10, 10, 11, 11], [11, 11, 11, 20, 11, 11]],
         "value_sum": [[-7, -8, -8, -10, -8, -8], [-10, -15, -10, -10, -10, -10], [-11, -11, -11, -14, -11, -11]],
+    },
+    # recorded when safe rollouts were added (2026-12-25), from the code that added them
+    "safe_rollouts_75": {
+        "action": [3, 1, 3],
+        "visits": [[16, 7, 12, 18, 10, 12], [5, 48, 4, 6, 6, 6], [4, 4, 4, 55, 4, 4]],
+        "value_sum": [[13, 3, 8, 15, 6, 8], [-3, 25, -3, -2, -2, -2], [-4, -4, -4, 20, -4, -4]],
+    },
+    "safe_rollouts_static_150": {
+        "action": [0, 1, 3],
+        "visits": [[25, 25, 25, 25, 25, 25], [6, 124, 4, 4, 6, 6], [8, 8, 8, 110, 8, 8]],
+        "value_sum": [[0, 0, 0, 0, 0, 0], [-2, 100, -2, -2, -2, -2], [-8, -8, -8, -16, -8, -8]],
     },
     "second_call_75": {
         "action": [0, 1, 3],

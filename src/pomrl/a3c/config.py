@@ -192,8 +192,10 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _int(demo, "rollouts", 1, "demo.")
     _int(demo, "depth", 1, "demo.")
     _num(demo, "c", 0.0, "demo.")
-    if demo.get("rollout_policy") not in ("random", "network"):
-        raise ValueError(f"demo.rollout_policy must be random | network, got {demo.get('rollout_policy')!r}")
+    if demo.get("rollout_policy") not in ("random", "network", "safe_random"):
+        raise ValueError(
+            f"demo.rollout_policy must be random | network | safe_random, got {demo.get('rollout_policy')!r}"
+        )
     _check_research_options(cfg, k)
     algo = cfg["algo"]
     if algo.get("name") not in ALGOS:

@@ -42,7 +42,8 @@ def make_worker_env(cfg: dict[str, Any], num_envs: int, seed: int) -> EnvBase:
 def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> TensorDictModuleBase:
     """The demonstrator workers' behaviour policy: a :class:`pomrl.mcts.UCTDemonstrator` with ``cfg.demo``'s
     rollouts, depth and c. With ``demo.rollout_policy: network`` (the paper's PI-A3C-NN) its rollouts are
-    biased by the worker's local policy head (which follows the global weights). The research options
+    biased by the worker's local policy head (which follows the global weights); with ``safe_random`` the
+    searcher's rollout moves are safe_random's (safe rollouts). The research options
     (``demo.trigger``, ``demo.budget``, ``demo.action_filter``, ``demo.opponent_model: learned``, ``demo.acting``,
     ``demo.planner``)
     pass through; under ``trigger: danger`` the worker's own policy (the fast acting path) acts on the quiet games,
@@ -82,4 +83,5 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         opp_model_steps=int(demo.get("opp_model_steps", 4)),
         acting=acting,
         planner=demo.get("planner", "uct"),
+        rollout_self="safe_random" if demo.get("rollout_policy", "random") == "safe_random" else "random",
     )

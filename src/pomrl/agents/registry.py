@@ -84,12 +84,19 @@ class MCTSAgent:
         tie_mode: str,
         opponent_model: str = "random",
         rollout_opponent_model: str | None = None,
+        rollout_self: str = "random",
     ):
         from ..mcts import UCTSearch
 
         self.name = "mcts"
         self.search = UCTSearch(
-            rollouts, depth, c, tie_mode, opponent=opponent_model, rollout_opponent=rollout_opponent_model
+            rollouts,
+            depth,
+            c,
+            tie_mode,
+            opponent=opponent_model,
+            rollout_opponent=rollout_opponent_model,
+            rollout_self=rollout_self,
         )
         self.seat = 0
         self.rng = np.zeros((1, 1), dtype=np.uint64)
@@ -103,9 +110,11 @@ class MCTSAgent:
 
 def _make_mcts(cfg: Any) -> Agent:
     demo = cfg.demo
-    if demo.get("rollout_policy", "random") != "random":
+    rollout_self = str(demo.get("rollout_policy", "random"))
+    if rollout_self not in ("random", "safe_random"):
         raise ValueError(
-            f"demo.rollout_policy={demo.rollout_policy!r}: evaluate runs vanilla UCT (random rollouts) only"
+            f"demo.rollout_policy={rollout_self!r}: evaluate runs UCT with random (the paper) or safe_random "
+            "rollouts only (network rollouts need a trained network)"
         )
     model = str(demo.get("opponent_model", "random"))
     rollout_model = cfg.get("rollout_opponent_model", None)
@@ -115,7 +124,7 @@ def _make_mcts(cfg: Any) -> Agent:
             "demo.opponent_model=learned is trained during training only: agent=mcts takes "
             f"{' | '.join(sorted(OPPONENTS))} (the real opponent: demo.opponent_model=${{opp.name}})"
         )
-    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model, rollout_model)
+    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model, rollout_model, rollout_self)
 
 
 register_agent("mcts", _make_mcts)

@@ -9,7 +9,8 @@ Figures (one core, numba, depth 25, C = sqrt(2), paper tie mode):
   ``mcts_move_ms_75_safe`` (``action_filter: safe``, the root filter), ``mcts_move_ms_75_adaptive`` (``budget:
   adaptive``, ratio 4, the controller's per-move budgets with the positions' danger flags; mean 75 per move),
   ``mcts_move_ms_75_learned`` (``opponent_model: learned``, the compiled network with random weights in the
-  tree and the rollouts); ``safe_mask_us`` / ``is_danger_us``: microseconds per
+  tree and the rollouts), ``mcts_move_ms_75_safe_rollouts`` (``rollout_policy: safe_random``, the searcher's
+  rollout moves drawn as safe_random draws them); ``safe_mask_us`` / ``is_danger_us``: microseconds per
   :func:`pomrl.agents.safe_random.safe_action_mask` / :func:`pomrl.mcts.danger.is_danger` call on the positions.
 - where a move's time goes: ``mcts_playouts_ms_75``, 75 uniformly random playouts of both players from each
   position (state copy, then steps to the end of the game or 25 steps; compiled, the search's own primitives, no
@@ -113,6 +114,7 @@ def research_figures(states: np.ndarray, repeats: int) -> dict:
         "mcts_move_ms_75_safe": _ms_per_move(states, 75, repeats, action_filter="safe"),
         "mcts_move_ms_75_adaptive": _ms_per_move(states, 75, repeats, budget=lambda b: ctl.budgets(danger[b : b + 1])),
         "mcts_move_ms_75_learned": _ms_per_move(states, 75, repeats, opponent="learned", opponent_weights=weights),
+        "mcts_move_ms_75_safe_rollouts": _ms_per_move(states, 75, repeats, rollout_self="safe_random"),
         "safe_mask_us": _us_per_call(states, lambda s, q: safe_action_mask_batch(s, q, mem, masks), repeats),
         "is_danger_us": _us_per_call(states, lambda s, q: is_danger_batch(s, q, flags), repeats),
         "danger_share": float(danger.mean()),

@@ -62,7 +62,9 @@ class UCTDemonstrator(TensorDictModuleBase):
     window), ``acting`` (``planner``: the planner's move is played, the paper; ``learner``: the ``actor``'s
     sampled action is played on every game and the planner's move is only the label, DAgger's way of putting the
     labels on the states the learner itself visits; ``expert_action`` stays the planner's move), ``planner``
-    (``uct``: the search, the paper; ``safe_random``: the control of the module docstring, no search).
+    (``uct``: the search, the paper; ``safe_random``: the control of the module docstring, no search),
+    ``rollout_self`` (``random``: the searcher's own rollout moves are uniform, the paper; ``safe_random``: safe
+    rollouts, its moves drawn as safe_random draws them; :class:`pomrl.mcts.UCTSearch`).
 
     Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
     each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the
@@ -89,6 +91,7 @@ class UCTDemonstrator(TensorDictModuleBase):
         opp_model_steps: int = 4,
         acting: str = "planner",
         planner: str = "uct",
+        rollout_self: str = "random",
     ):
         super().__init__()
         if planner not in PLANNERS:
@@ -124,6 +127,7 @@ class UCTDemonstrator(TensorDictModuleBase):
             action_filter=action_filter,
             opponent_weights=self.learner.weights if self.learner is not None else None,
             max_rollouts=self.controller.cap if self.controller is not None else None,
+            rollout_self=rollout_self,
         )
         self.actor = actor
         self.in_keys = ["state", "seat"] + [k for k in (actor.in_keys if actor is not None else []) if k != "state"]

@@ -46,8 +46,9 @@ drawn from the leaf's probabilities (the opponent stays uniform), then backpropa
 
 Research options (``docs/mcts.md``; the defaults leave every draw as it was): a per-game budget (``budgets [B]``,
 ``demo.budget: adaptive``), a root filter (``allowed [B, 6]``: only safe actions at the root, ``action_filter:
-safe``) and a learned opponent model (kind LEARNED: a small network, :mod:`pomrl.mcts.opponent_model`, whose flat
-weights the search reads).
+safe``), a learned opponent model (kind LEARNED: a small network, :mod:`pomrl.mcts.opponent_model`, whose flat
+weights the search reads) and safe rollouts (``self_kind`` SAFE_RANDOM: the searcher's own rollout moves are
+safe_random's, a uniform draw among the actions the known bombs and flames do not make fatal, instead of uniform).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ import numpy as np
 from numba import njit
 
 from ..agents.memory import MEM_PERSISTENT, MEMORY_SIZE
-from ..agents.policy import OPPONENTS, RANDOM, STATIC
+from ..agents.policy import OPPONENTS, RANDOM, SAFE_RANDOM, STATIC
 from ..agents.policy import act as agent_act
 from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_ALIVE, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS, STATE_SIZE, TIE_MODES
@@ -77,6 +78,9 @@ LEARNED = 4  # the learned opponent model (pomrl.mcts.opponent_model), next to t
 #: the opponent models of the search: the built-in agents and ``learned``
 OPPONENT_MODELS = {**OPPONENTS, "learned": LEARNED}
 ACTION_FILTERS = ("none", "safe")
+#: how the searcher itself moves in its rollouts (``UCTSearch(rollout_self=...)``): uniform (the paper) or
+#: safe_random's draw
+ROLLOUT_SELF = {"random": RANDOM, "safe_random": SAFE_RANDOM}
 
 
 class SearchOutput(NamedTuple):
@@ -324,14 +328,24 @@ def _static_rollout(st, seat, d, depth, tie_mode, rng, sim_ws):
 
 
 @njit(cache=True)
-def _rollout(st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, opp_kind, opp_mem, opp_net, opp_idx, opp_val):
-    """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``."""
-    if opp_kind == RANDOM and not use_probs:
+def _rollout(
+    st, seat, d, depth, tie_mode, rng, sim_ws, probs, use_probs, self_kind, opp_kind, opp_mem, opp_net, opp_idx, opp_val
+):
+    """Play both sides from ``st`` (at depth ``d`` below the root) to a terminal state or ``depth``: the searcher
+    draws from ``probs`` (``use_probs``), else uniformly (``self_kind`` RANDOM) or as safe_random (SAFE_RANDOM,
+    with ``opp_mem``'s scratch part, which no model keeps between calls); the opponent as ``opp_kind``."""
+    plain = self_kind == RANDOM and not use_probs
+    if plain and opp_kind == RANDOM:
         return _random_rollout(st=st, seat=seat, d=d, depth=depth, tie_mode=tie_mode, rng=rng, sim_ws=sim_ws)
-    if opp_kind == STATIC and not use_probs:
+    if plain and opp_kind == STATIC:
         return _static_rollout(st=st, seat=seat, d=d, depth=depth, tie_mode=tie_mode, rng=rng, sim_ws=sim_ws)
     while d < depth:
-        a_me = _sample(probs, rng) if use_probs else randint(rng, NUM_ACTIONS)
+        if use_probs:
+            a_me = _sample(probs, rng)
+        elif self_kind == RANDOM:
+            a_me = randint(rng, NUM_ACTIONS)
+        else:
+            a_me = agent_act(self_kind, st, seat, opp_mem, rng)
         a_op = _opp_action(
             st=st,
             seat=seat,
@@ -407,6 +421,7 @@ def search_batch(
     path,
     opp_kind,
     roll_kind,
+    self_kind,
     opp_mem,
     opp_net,
     opp_idx,
@@ -420,7 +435,8 @@ def search_batch(
 
     ``seats [B]`` the searching player, ``budgets [B]`` the iterations of each game's search, ``rngs [B, 1]``
     the per-game streams, ``opp_kind`` / ``roll_kind`` the opponent model in the tree / in the rollouts (agent
-    kinds of :mod:`pomrl.agents` or LEARNED; RANDOM for the paper), ``opp_net`` the learned model's flat weights
+    kinds of :mod:`pomrl.agents` or LEARNED; RANDOM for the paper), ``self_kind`` the searcher's own rollout moves
+    (RANDOM, the paper, or SAFE_RANDOM; :data:`ROLLOUT_SELF`), ``opp_net`` the learned model's flat weights
     (any float32 array when unused), ``allowed [B, 6]`` the root actions each search may take, the other arrays
     from a :class:`SearchWorkspace`; writes ``out_actions [B]``, ``out_visits [B, 6]``, ``out_values [B, 6]``.
     """
@@ -477,6 +493,7 @@ def search_batch(
                     sim_ws=sws,
                     probs=dummy,
                     use_probs=False,
+                    self_kind=self_kind,
                     opp_kind=roll_kind,
                     opp_mem=om,
                     opp_net=opp_net,
@@ -601,6 +618,7 @@ def finish_batch(
                 sim_ws=sim_ws[b],
                 probs=probs[b],
                 use_probs=True,
+                self_kind=RANDOM,
                 opp_kind=opp_kind,
                 opp_mem=opp_mem[b],
                 opp_net=opp_net,
@@ -682,7 +700,10 @@ class UCTSearch:
     its opponent) or ``learned`` (a small network, :mod:`pomrl.mcts.opponent_model`, whose flat float32 weights
     ``opponent_weights`` the search reads at every call: updating that array in place updates the model). A
     stateful model (SimpleAgent) starts every simulation with a blank memory. ``rollout_opponent``: a different
-    model for the rollouts only (None: the same as ``opponent``).
+    model for the rollouts only (None: the same as ``opponent``). ``rollout_self``: how the searcher itself moves in
+    the rollouts, ``random`` (uniform, the paper) or ``safe_random`` (safe rollouts: a uniform draw among the
+    actions :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal, so a rollout after a bomb does
+    not walk into its blast); ``rollout_policy``, when given, replaces it.
 
     ``action_filter``: ``none`` (the paper) or ``safe``: the root expands and selects only the actions of
     :func:`pomrl.agents.safe_random.safe_action_mask` (never empty), so the move is always one of them; below the
@@ -703,8 +724,12 @@ class UCTSearch:
         action_filter: str = "none",
         opponent_weights: np.ndarray | None = None,
         max_rollouts: int | None = None,
+        rollout_self: str = "random",
     ):
         self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
+        if rollout_self not in ROLLOUT_SELF:
+            raise ValueError(f"rollout_self: expected one of {list(ROLLOUT_SELF)}, got {rollout_self!r}")
+        self.rollout_self = rollout_self
         self.max_rollouts = self.rollouts
         if max_rollouts is not None:
             self.max_rollouts = max(self.rollouts, check_params(max_rollouts, depth, c)[0])
@@ -801,6 +826,7 @@ class UCTSearch:
                 path=ws.path,
                 opp_kind=self.opponent_kind,
                 roll_kind=self.rollout_opponent_kind,
+                self_kind=ROLLOUT_SELF[self.rollout_self],
                 opp_mem=ws.opp_mem,
                 opp_net=self.opponent_weights,
                 opp_idx=ws.opp_idx,
@@ -920,6 +946,7 @@ def uct_search(
     rollout_opponent: str | None = None,
     action_filter: str = "none",
     opponent_weights: np.ndarray | None = None,
+    rollout_self: str = "random",
 ) -> SearchOutput:
     """One search from one state (a fresh searcher): a :class:`SearchOutput` ``(action int, visits [6], mean
     values [6])``."""
@@ -934,6 +961,7 @@ def uct_search(
         rollout_opponent=rollout_opponent,
         action_filter=action_filter,
         opponent_weights=opponent_weights,
+        rollout_self=rollout_self,
     )
     out = s.search(np.asarray(state)[None], [seat])
     return SearchOutput(action=int(out.action[0]), visits=out.visits[0], values=out.values[0])

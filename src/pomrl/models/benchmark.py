@@ -17,6 +17,10 @@ whatever the env, the loss arithmetic and the optimiser cost (one thread, float3
 - ``cpu_matmul_gflops``: a 1024 x 1024 float32 matmul on one thread, this CPU's attainable peak for dense math.
 - ``train_frames_per_s_net_bound``: ``2e6 / net_train_us_per_frame``, the frames/s of 2 workers if the network
   were their only cost; ``train_frames_per_s_peak_bound``: the same if the network ran at the matmul peak.
+- ``net_train_us_per_frame_auto`` and ``train_frames_per_s_net_bound_auto``: the same work in the trunk's
+  arithmetic that training uses by default (``model.compute_dtype: auto``: bfloat16 autocast on a CPU with native
+  bf16, AVX512-BF16 or AMX; float32 elsewhere, where the two figures repeat the float32 ones); the reference
+  column names the dtype.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import time
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from .actor_critic import BOARD, make_actor_critic, spec_sizes
+from .actor_critic import BOARD, make_actor_critic, resolve_compute_dtype, spec_sizes
 
 GAMES, T_MAX, WORKERS = 32, 10, 2
 
@@ -87,22 +91,31 @@ def matmul_gflops(n: int = 1024, repeats: int = 5) -> float:
     return 2 * n**3 / _median(times) / 1e9
 
 
+def time_window_step(cfg=None, repeats: int = 7, inner: int = 10) -> float:
+    """Median microseconds per frame of :func:`make_window_step`'s window (after 3 warm-up windows)."""
+    step, _, _, _, frames = make_window_step(cfg)
+    for _ in range(3):
+        step()
+    train = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            step()
+        train.append((time.perf_counter() - t0) / inner / frames * 1e6)
+    return _median(train)
+
+
 def run(quick: bool = False) -> dict[str, dict]:
     """The net figures (see the module docstring)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    auto = str(resolve_compute_dtype("auto")).removeprefix("torch.")
     try:
         repeats, inner = (3, 3) if quick else (7, 10)
-        step, _, trunk, obs, frames = make_window_step()
+        _, _, trunk, obs, frames = make_window_step()
         flops = count_train_flops()
-        for _ in range(3):
-            step()
-        train = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            for _ in range(inner):
-                step()
-            train.append((time.perf_counter() - t0) / inner / frames * 1e6)
+        us = time_window_step(repeats=repeats, inner=inner)
+        us_auto = us if auto == "float32" else time_window_step({"compute_dtype": "auto"}, repeats, inner)
         act = []
         with torch.no_grad():
             for _ in range(repeats):
@@ -114,8 +127,9 @@ def run(quick: bool = False) -> dict[str, dict]:
         peak = matmul_gflops(repeats=repeats)
     finally:
         torch.set_num_threads(threads)
-    us, mflop = _median(train), flops / 1e6
+    mflop = flops / 1e6
     shape = f"{GAMES} games x t_max {T_MAX}, one thread, float32"
+    shape_auto = f"{GAMES} games x t_max {T_MAX}, one thread, compute_dtype auto = {auto} here"
     return {
         "net_train_mflop_per_frame": {"value": mflop, "unit": "MFLOP", "target": None, "reference": shape},
         "net_train_us_per_frame": {"value": us, "unit": "us", "target": None, "reference": shape},
@@ -133,5 +147,12 @@ def run(quick: bool = False) -> dict[str, dict]:
             "unit": "frames/s",
             "target": None,
             "reference": "2 workers, network only, at the matmul peak",
+        },
+        "net_train_us_per_frame_auto": {"value": us_auto, "unit": "us", "target": None, "reference": shape_auto},
+        "train_frames_per_s_net_bound_auto": {
+            "value": WORKERS * 1e6 / us_auto,
+            "unit": "frames/s",
+            "target": None,
+            "reference": f"2 workers, network only, training's dtype ({auto} here)",
         },
     }

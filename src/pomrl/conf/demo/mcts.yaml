@@ -3,7 +3,7 @@ name: mcts              # demonstrator kind
 rollouts: ${rollouts}   # rollouts (simulations) per move; paper: 75 or 150
 depth: 25               # maximum search depth from the root state; paper: 25
 c: 1.4142135623730951   # UCB1 exploration constant; paper: sqrt(2)
-rollout_policy: random  # random (paper PI-A3C) | network (paper PI-A3C-NN: rollouts biased by the policy head)
+rollout_policy: random  # the searcher's rollout moves: random (paper PI-A3C) | network (paper PI-A3C-NN: biased by the policy head) | safe_random (safe rollouts: safe_random's draw)
 opponent_model: random  # how the opponent moves inside the search: random (paper: all agents random) | static | simple | safe_random | learned (a small network trained online on the opponent's moves)
 # research options (issue 12, docs/mcts.md "Research options"); the first choice is the paper's behaviour
 trigger: always         # always (paper: the planner acts on every step) | danger (only where a bomb, flames or the opponent can reach the learner; the worker's policy elsewhere)
