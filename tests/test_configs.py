@@ -110,8 +110,9 @@ def test_the_hinge_family_acts_unfiltered_and_learns_the_filter_as_a_label():
     assert control == pi  # the control differs from hinge_pi_r75 only in its labeller
     safe = OmegaConf.to_container(_compose(["variant=hinge_pi_safe_rollouts", "opp=static"]), resolve=True)
     assert safe["demo"].pop("rollout_policy") == "safe_random" and pi["demo"].pop("rollout_policy") == "random"
+    assert safe["demo"].pop("tie_break") == "random" and pi["demo"].pop("tie_break") == "first"
     safe["demo"].pop("planner"), safe.pop("hydra")
-    assert safe == pi  # safe rollouts differ from hinge_pi_r75 only in the searcher's rollout moves
+    assert safe == pi  # safe rollouts differ from hinge_pi_r75 in the searcher's rollout moves and the tie-break only
     budgets = [OmegaConf.to_container(_compose([f"variant={v}", "opp=static"]), resolve=True) for v in HINGE_PI]
     for c, n in zip(budgets, (75, 150)):
         assert c.pop("rollouts") == n and c["demo"].pop("rollouts") == n

@@ -4,6 +4,8 @@ blast. The default (``random``) leaves every pinned search as it was (tests/mcts
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -83,9 +85,45 @@ def test_the_config_option_reaches_the_demonstrator_and_the_mcts_agent():
     model = make_actor_critic(cfg["model"])
     with torch.no_grad():
         demo = make_demonstrator(cfg, 0, model)
-    assert demo.search.rollout_self == "safe_random"
+    assert demo.search.rollout_self == "safe_random" and demo.search.tie_break == "first"
+    tied = make_demonstrator({**cfg, "demo": {**cfg["demo"], "tie_break": "random"}}, 0, model)
+    assert tied.search.tie_break == "random"
     ecfg = compose("evaluate", ["agent=mcts", "rollouts=8", "demo.rollout_policy=safe_random"], resolve=False)
     assert make_agent("mcts", ecfg).search.rollout_self == "safe_random"
     bad = compose("config", ["k=1", "demo.rollout_policy=simple"])
-    with pytest.raises(ValueError, match="demo.rollout_policy must be random | network | safe_random"):
+    with pytest.raises(ValueError, match=re.escape("demo.rollout_policy must be random | network | safe_random")):
         validate_train_config(bad)
+
+
+def test_random_tie_break_draws_among_the_tied_robust_children():
+    """Safe rollouts against the static model from a fresh bomb back up 0 everywhere: every root action has the
+    same value, and UCB's round-robin leaves visits within one of each other (75 = 3 x 13 + 3 x 12).
+    ``tie_break="first"`` then plays Stop (action 0) in every game; ``random`` draws among all six, reproducibly
+    for a seed, and leaves visits and values as they were."""
+    states = np.repeat(just_bombed(1), 40, axis=0)
+    seats = np.zeros(40, dtype=np.int64)
+    first = UCTSearch(75, seed=2, opponent="static", rollout_self="safe_random").search(states, seats)
+    assert np.all(first.values == 0) and np.all(first.action == 0)
+    assert np.all(np.sort(first.visits, axis=1) == [12, 12, 12, 13, 13, 13])
+    rand = UCTSearch(75, seed=2, opponent="static", rollout_self="safe_random", tie_break="random")
+    out = rand.search(states, seats)
+    assert np.array_equal(out.visits, first.visits) and np.array_equal(out.values, first.values)
+    assert set(out.action.tolist()) == set(range(6))  # 40 uniform draws among 6 tied actions
+    again = UCTSearch(75, seed=2, opponent="static", rollout_self="safe_random", tie_break="random")
+    assert np.array_equal(again.search(states, seats).action, out.action)
+
+
+def test_random_tie_break_keeps_a_robust_child_whose_value_is_its_own():
+    """Where no other root action has the robust child's mean value, both rules play the same move; an action the
+    root filter removed is never drawn."""
+    states = just_bombed(4)
+    seats = np.zeros(4, dtype=np.int64)
+    first = UCTSearch(75, seed=5, opponent="static").search(states, seats)
+    rand = UCTSearch(75, seed=5, opponent="static", tie_break="random").search(states, seats)
+    own = (first.values == first.values[np.arange(4), first.action][:, None]).sum(axis=1) == 1
+    assert own.any()
+    assert np.array_equal(rand.action[own], first.action[own])
+    filtered = UCTSearch(6, seed=1, action_filter="safe", tie_break="random").search(states, seats)
+    assert np.all(filtered.visits[np.arange(4), filtered.action] > 0)
+    with pytest.raises(ValueError, match="tie_break: expected one of"):
+        UCTSearch(10, tie_break="last")

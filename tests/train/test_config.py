@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 
 import pytest
 from train_helpers import compose_cfg, train_cli
@@ -206,6 +207,19 @@ def test_a_run_saved_before_init_env_danger_planes_and_demo_planner_resumes():
     assert config_differences(old, cfg) == ["demo.planner", "env.danger_planes", "init"]
     assert config_differences(upgrade_saved_config(old), cfg) == []
     assert "danger_planes" not in old["env"]  # the saved config itself is left as it was
+
+
+def test_a_run_saved_before_demo_tie_break_resumes_with_the_first_action():
+    from pomrl.a3c.config import upgrade_saved_config
+
+    cfg = compose_cfg()
+    old = copy.deepcopy(cfg)
+    del old["demo"]["tie_break"]
+    assert config_differences(old, cfg) == ["demo.tie_break"]
+    assert upgrade_saved_config(old)["demo"]["tie_break"] == "first"
+    assert config_differences(upgrade_saved_config(old), cfg) == []
+    with pytest.raises(ValueError, match=re.escape("demo.tie_break must be one of first | random, got 'last'")):
+        validate_train_config(compose_cfg("demo.tie_break=last"))
 
 
 def test_impossible_worker_counts_are_refused_unless_oversubscription_is_allowed():

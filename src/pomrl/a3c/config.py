@@ -45,7 +45,7 @@ KEYS_ADDED = {
         "student_coeff": 0.0,
         "student_margin": 10.0,
     },
-    "demo": {"planner": "uct"},
+    "demo": {"planner": "uct", "tie_break": "first"},
     "model": {"critic": "shared", "student_head": False, "student_trunk": "shared"},
 }
 ALGOS = ("a3c", "pi_a3c")
@@ -382,11 +382,12 @@ def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
     """The research options of issues 11-12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.planner``,
+    ``demo.tie_break``,
     ``demo.budget`` (+ ``adaptive_ratio``), ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``,
     ``opp_model_steps``), and ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take
     the paper's values)."""
     from ..mcts.demonstrator import ACTINGS, BUDGETS, PLANNERS, TRIGGERS
-    from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS
+    from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS, TIE_BREAKS
 
     demo = cfg["demo"]
     for key, choices, default in (
@@ -396,6 +397,7 @@ def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
         ("budget", BUDGETS, "fixed"),
         ("action_filter", ACTION_FILTERS, "none"),
         ("opponent_model", tuple(OPPONENT_MODELS), "random"),
+        ("tie_break", TIE_BREAKS, "first"),
     ):
         if demo.get(key, default) not in choices:
             raise ValueError(f"demo.{key} must be one of {' | '.join(choices)}, got {demo.get(key)!r}")

@@ -84,4 +84,5 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         acting=acting,
         planner=demo.get("planner", "uct"),
         rollout_self="safe_random" if demo.get("rollout_policy", "random") == "safe_random" else "random",
+        tie_break=demo.get("tie_break", "first"),
     )

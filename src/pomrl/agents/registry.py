@@ -85,6 +85,7 @@ class MCTSAgent:
         opponent_model: str = "random",
         rollout_opponent_model: str | None = None,
         rollout_self: str = "random",
+        tie_break: str = "first",
     ):
         from ..mcts import UCTSearch
 
@@ -97,6 +98,7 @@ class MCTSAgent:
             opponent=opponent_model,
             rollout_opponent=rollout_opponent_model,
             rollout_self=rollout_self,
+            tie_break=tie_break,
         )
         self.seat = 0
         self.rng = np.zeros((1, 1), dtype=np.uint64)
@@ -124,7 +126,10 @@ def _make_mcts(cfg: Any) -> Agent:
             "demo.opponent_model=learned is trained during training only: agent=mcts takes "
             f"{' | '.join(sorted(OPPONENTS))} (the real opponent: demo.opponent_model=${{opp.name}})"
         )
-    return MCTSAgent(demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model, rollout_model, rollout_self)
+    tie_break = str(demo.get("tie_break", "first"))
+    return MCTSAgent(
+        demo.rollouts, demo.depth, float(demo.c), cfg.env.tie_mode, model, rollout_model, rollout_self, tie_break
+    )
 
 
 register_agent("mcts", _make_mcts)

@@ -64,7 +64,8 @@ class UCTDemonstrator(TensorDictModuleBase):
     labels on the states the learner itself visits; ``expert_action`` stays the planner's move), ``planner``
     (``uct``: the search, the paper; ``safe_random``: the control of the module docstring, no search),
     ``rollout_self`` (``random``: the searcher's own rollout moves are uniform, the paper; ``safe_random``: safe
-    rollouts, its moves drawn as safe_random draws them; :class:`pomrl.mcts.UCTSearch`).
+    rollouts, its moves drawn as safe_random draws them; :class:`pomrl.mcts.UCTSearch`), ``tie_break`` (``first``:
+    the robust child's ties go to the lowest action, the paper's code; ``random``: a uniform draw among them).
 
     Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
     each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the
@@ -92,6 +93,7 @@ class UCTDemonstrator(TensorDictModuleBase):
         acting: str = "planner",
         planner: str = "uct",
         rollout_self: str = "random",
+        tie_break: str = "first",
     ):
         super().__init__()
         if planner not in PLANNERS:
@@ -128,6 +130,7 @@ class UCTDemonstrator(TensorDictModuleBase):
             opponent_weights=self.learner.weights if self.learner is not None else None,
             max_rollouts=self.controller.cap if self.controller is not None else None,
             rollout_self=rollout_self,
+            tie_break=tie_break,
         )
         self.actor = actor
         self.in_keys = ["state", "seat"] + [k for k in (actor.in_keys if actor is not None else []) if k != "state"]

@@ -81,6 +81,9 @@ ACTION_FILTERS = ("none", "safe")
 #: how the searcher itself moves in its rollouts (``UCTSearch(rollout_self=...)``): uniform (the paper) or
 #: safe_random's draw
 ROLLOUT_SELF = {"random": RANDOM, "safe_random": SAFE_RANDOM}
+#: how the robust child breaks a tie (the same mean value, visits within one of the most): the first action (the
+#: paper's code) or a uniform draw among the tied ones
+TIE_BREAKS = ("first", "random")
 
 
 class SearchOutput(NamedTuple):
@@ -703,7 +706,13 @@ class UCTSearch:
     model for the rollouts only (None: the same as ``opponent``). ``rollout_self``: how the searcher itself moves in
     the rollouts, ``random`` (uniform, the paper) or ``safe_random`` (safe rollouts: a uniform draw among the
     actions :func:`pomrl.agents.safe_random.safe_action_mask` does not prove fatal, so a rollout after a bomb does
-    not walk into its blast); ``rollout_policy``, when given, replaces it.
+    not walk into its blast); ``rollout_policy``, when given, replaces it. ``tie_break``: the move when root actions
+    tie with the robust child, ``first`` (the kernel's choice: most visits, then best mean value, then the lowest
+    action, Stop first; every pinned search) or ``random`` (a uniform draw among the actions with the robust child's
+    mean value and visits within one of its count, UCB's round-robin over equal values leaving counts that differ by
+    one; from a numpy stream of its own seeded by ``seed``, so the search's own draws are unchanged). With safe
+    rollouts the values are often flat, and ``first`` then labels nearly every quiet state Stop (docs/mcts.md
+    "Safe rollouts").
 
     ``action_filter``: ``none`` (the paper) or ``safe``: the root expands and selects only the actions of
     :func:`pomrl.agents.safe_random.safe_action_mask` (never empty), so the move is always one of them; below the
@@ -725,11 +734,15 @@ class UCTSearch:
         opponent_weights: np.ndarray | None = None,
         max_rollouts: int | None = None,
         rollout_self: str = "random",
+        tie_break: str = "first",
     ):
         self.rollouts, self.depth, self.c = check_params(rollouts, depth, c)
         if rollout_self not in ROLLOUT_SELF:
             raise ValueError(f"rollout_self: expected one of {list(ROLLOUT_SELF)}, got {rollout_self!r}")
-        self.rollout_self = rollout_self
+        if tie_break not in TIE_BREAKS:
+            raise ValueError(f"tie_break: expected one of {list(TIE_BREAKS)}, got {tie_break!r}")
+        self.rollout_self, self.tie_break = rollout_self, tie_break
+        self._tie_rng = np.random.default_rng([int(seed), 0x71E])
         self.max_rollouts = self.rollouts
         if max_rollouts is not None:
             self.max_rollouts = max(self.rollouts, check_params(max_rollouts, depth, c)[0])
@@ -838,7 +851,21 @@ class UCTSearch:
             )
         else:
             self._search_biased(states, seats, ws, rngs, actions, visits, values)
+        if self.tie_break == "random":
+            self._break_ties(actions, visits, values)
         return SearchOutput(action=actions, visits=visits, values=values)
+
+    def _break_ties(self, actions: np.ndarray, visits: np.ndarray, values: np.ndarray) -> None:
+        """``tie_break="random"``: where other visited root actions have the robust child's mean value and visits
+        within one of its count, replace the kernel's choice by a uniform draw among them and it; one draw per such game, in
+        batch order."""
+        rows = np.arange(actions.shape[0])
+        tied = (visits >= visits[rows, actions][:, None] - 1) & (values == values[rows, actions][:, None])
+        tied &= visits > 0  # never an action the root filter removed
+        multi = np.flatnonzero(tied.sum(axis=1) > 1)
+        if multi.size:
+            draws = np.where(tied[multi], self._tie_rng.random((multi.size, NUM_ACTIONS)), -1.0)
+            actions[multi] = draws.argmax(axis=1)
 
     def _search_biased(self, states, seats, ws, rngs, actions, visits, values) -> None:
         batch = states.shape[0]
@@ -947,6 +974,7 @@ def uct_search(
     action_filter: str = "none",
     opponent_weights: np.ndarray | None = None,
     rollout_self: str = "random",
+    tie_break: str = "first",
 ) -> SearchOutput:
     """One search from one state (a fresh searcher): a :class:`SearchOutput` ``(action int, visits [6], mean
     values [6])``."""
@@ -962,6 +990,7 @@ def uct_search(
         action_filter=action_filter,
         opponent_weights=opponent_weights,
         rollout_self=rollout_self,
+        tie_break=tie_break,
     )
     out = s.search(np.asarray(state)[None], [seat])
     return SearchOutput(action=int(out.action[0]), visits=out.visits[0], values=out.values[0])

@@ -10,6 +10,7 @@ acting: planner         # unused without a demonstrator
 planner: uct            # unused without a demonstrator
 budget: fixed           # unused without a demonstrator
 adaptive_ratio: 4.0     # unused without a demonstrator
+tie_break: first        # unused without a demonstrator
 action_filter: none     # unused without a demonstrator
 opp_model_lr: 0.01      # unused without a demonstrator
 opp_model_steps: 4      # unused without a demonstrator
