@@ -857,8 +857,8 @@ class UCTSearch:
 
     def _break_ties(self, actions: np.ndarray, visits: np.ndarray, values: np.ndarray) -> None:
         """``tie_break="random"``: where other visited root actions have the robust child's mean value and visits
-        within one of its count, replace the kernel's choice by a uniform draw among them and it; one draw per such game, in
-        batch order."""
+        within one of its count, replace the kernel's choice by a uniform draw among them and it; one draw per such
+        game, in batch order."""
         rows = np.arange(actions.shape[0])
         tied = (visits >= visits[rows, actions][:, None] - 1) & (values == values[rows, actions][:, None])
         tied &= visits > 0  # never an action the root filter removed
