@@ -65,7 +65,8 @@ class UCTDemonstrator(TensorDictModuleBase):
     (``uct``: the search, the paper; ``safe_random``: the control of the module docstring, no search),
     ``rollout_self`` (``random``: the searcher's own rollout moves are uniform, the paper; ``safe_random``: safe
     rollouts, its moves drawn as safe_random draws them; :class:`pomrl.mcts.UCTSearch`), ``tie_break`` (``first``:
-    the robust child's ties go to the lowest action, the paper's code; ``random``: a uniform draw among them).
+    the robust child's ties go to the lowest action, as in every earlier search; ``random``: a uniform draw among
+    them).
 
     Writes ``planner_step`` (bool ``[B]``, the games the planner acted on) and ``mcts_rollouts`` (int64 ``[B]``,
     each game's rollouts this move, 0 where the planner did not act); on non-planner games ``expert_action`` is the

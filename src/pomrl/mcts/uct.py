@@ -81,8 +81,8 @@ ACTION_FILTERS = ("none", "safe")
 #: how the searcher itself moves in its rollouts (``UCTSearch(rollout_self=...)``): uniform (the paper) or
 #: safe_random's draw
 ROLLOUT_SELF = {"random": RANDOM, "safe_random": SAFE_RANDOM}
-#: how the robust child breaks a tie (the same mean value, visits within one of the most): the first action (the
-#: paper's code) or a uniform draw among the tied ones
+#: how the robust child breaks a tie (the same mean value, visits within one of the most): the first action (every
+#: earlier search) or a uniform draw among the tied ones
 TIE_BREAKS = ("first", "random")
 
 

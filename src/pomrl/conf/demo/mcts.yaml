@@ -11,7 +11,7 @@ acting: planner         # planner (paper: the planner's move is played) | learne
 planner: uct            # uct (paper: the search) | safe_random (a control without search: a uniform draw among the safe filter's actions)
 budget: fixed           # fixed (paper: `rollouts` per move) | adaptive (dangerous states get adaptive_ratio x the rollouts of quiet ones; mean per move = rollouts)
 adaptive_ratio: 4.0     # budget=adaptive: rollouts of a dangerous move / rollouts of a quiet one (>= 1; 1 = fixed)
-tie_break: first        # the robust child's ties (equal visits and mean value): first (the paper's code: the lowest action, Stop first) | random (a uniform draw among them)
+tie_break: first        # the robust child's ties (its mean value, visits within one of its count): first (the lowest action, Stop first, as every earlier search) | random (a uniform draw among them)
 action_filter: none     # none (paper) | safe (the root of the search keeps only the actions safe_random's check does not prove fatal)
 opp_model_lr: 0.01      # opponent_model=learned: Adam learning rate of the opponent network (trained on the opponent's real moves)
 opp_model_steps: 4      # opponent_model=learned: Adam steps per training window

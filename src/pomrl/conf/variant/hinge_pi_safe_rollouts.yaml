@@ -9,4 +9,4 @@ defaults:
   - _self_
 demo:
   rollout_policy: safe_random  # DEVIATION from the paper (random rollouts): the searcher's rollout moves are safe_random's
-  tie_break: random            # DEVIATION: the robust child's ties drawn uniformly (the paper's code: the first action)
+  tie_break: random            # DEVIATION: the robust child's ties drawn uniformly (default first: the lowest action)
