@@ -24,6 +24,7 @@ GROUPS = {
     "mcts": "pomrl.mcts.benchmark",
     "net": "pomrl.models.benchmark",
     "train": "pomrl.a3c.benchmark",
+    "workers": "pomrl.a3c.startup_benchmark",
 }
 
 
