@@ -50,15 +50,32 @@ def auto_resume(cfg: dict[str, Any], run_dir: Path) -> str | None:
     return spent
 
 
-def job_command() -> list[str]:
+def hydra_quoted(value: str) -> str:
+    """``value`` as a Hydra override value: single-quoted (a path such as ``cell=variant=x/seed=0`` holds ``=``,
+    which an unquoted value may not)."""
+    return "'" + value.replace("'", "\\'") + "'"
+
+
+def job_command(resume: str | None = None) -> list[str]:
     """The command line that runs this job alone: ``python -m pomrl.train`` and the job's overrides. For a job of
     a sweep these are the cell's own (``variant=fast_a3c seed=2``, not the sweep's lists) and ``hydra.mode=RUN``
-    (an experiment preset sets MULTIRUN), so a model card's ``train_command`` reproduces that one run."""
+    (an experiment preset sets MULTIRUN), so a model card's ``train_command`` reproduces that one run. A resumed
+    sweep's ``resume=auto`` becomes ``resume='<the run directory it continues>'`` (``resume``, relative to the
+    working directory where it lies below it), and is left out where the job started fresh: alone, ``auto``
+    would start a new run."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
     hc = HydraConfig.get()
-    cmd = ["python", "-m", "pomrl.train", *hc.overrides.task]
+    task = list(hc.overrides.task)
+    if f"resume={AUTO}" in task:
+        here = Path.cwd()
+        where = Path(resume).resolve() if resume else None
+        if where is not None and where.is_relative_to(here):
+            where = where.relative_to(here)
+        named = [f"resume={hydra_quoted(str(where))}"] if where is not None else []
+        task = [a for t in task for a in (named if t == f"resume={AUTO}" else [t])]
+    cmd = ["python", "-m", "pomrl.train", *task]
     if hc.mode == RunMode.MULTIRUN:
         cmd.append("hydra.mode=RUN")
     return cmd
@@ -111,14 +128,14 @@ def hydra_main(dcfg: DictConfig) -> None:
         fail(e, "pomrl.train")
 
     if ckpt is None:
-        header = f"# pomrl.train config (resolved); command: {shlex.join(job_command())}\n"
+        header = f"# pomrl.train config (resolved); command: {shlex.join(job_command(cfg.get('resume')))}\n"
         (run_dir / "config.yaml").write_text(header + OmegaConf.to_yaml(OmegaConf.create(cfg)))
     from .a3c.runner import run_training
 
     with open(run_dir / "train.log", "a") as log:  # the run's own log: every status line, also on stderr
         stream = Tee(sys.stderr, log)
         if ckpt is not None:  # config.yaml keeps the first command; each continuation is recorded here
-            print(f"{RESUMED}{shlex.join(job_command())}", file=stream, flush=True)
+            print(f"{RESUMED}{shlex.join(job_command(cfg['resume']))}", file=stream, flush=True)
         try:
             result = run_training(cfg, run_dir, resume_ckpt=ckpt, init_ckpt=init, stream=stream)
         except ValueError as e:  # a run that cannot start (e.g. a metrics.csv with a column this version lacks)

@@ -4,6 +4,7 @@ one-seed sweep runs through the local (submitit) launcher and produces a plot (i
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -14,6 +15,8 @@ from train_helpers import TINY, train_cli
 
 from pomrl.a3c.metrics import read_metrics
 from pomrl.checkpoint import load_checkpoint
+from pomrl.config import AUTO, compose
+from pomrl.ship import resume_commands
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -127,3 +130,9 @@ def test_two_cell_sweep_through_the_local_launcher_makes_a_plot(tmp_path):
     for r in runs:
         frames = read_metrics(r / "metrics.csv")["frames"]
         assert frames[-1] >= 3000 and load_checkpoint(r / "last.pt")["counters"]["segment"] == 1
+        # the continuation's command, as a model card's resume_commands keeps it, names the run it continues
+        # (``resume=auto`` alone would start a fresh run), in quotes Hydra parses back to that directory
+        [cmd] = resume_commands(r)
+        job = shlex.split(cmd)[3:]
+        assert f"resume={AUTO}" not in job and job[-1] == "hydra.mode=RUN"
+        assert Path(compose("config", [a for a in job if not a.startswith("hydra.")])["resume"]) == r
