@@ -91,7 +91,9 @@ def test_the_config_option_reaches_the_demonstrator_and_the_mcts_agent():
     ecfg = compose("evaluate", ["agent=mcts", "rollouts=8", "demo.rollout_policy=safe_random"], resolve=False)
     assert make_agent("mcts", ecfg).search.rollout_self == "safe_random"
     bad = compose("config", ["k=1", "demo.rollout_policy=simple"])
-    with pytest.raises(ValueError, match=re.escape("demo.rollout_policy must be random | network | safe_random")):
+    with pytest.raises(
+        ValueError, match=re.escape("demo.rollout_policy must be one of random | safe_random | network")
+    ):
         validate_train_config(bad)
 
 

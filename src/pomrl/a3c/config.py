@@ -192,10 +192,6 @@ def validate_train_config(cfg: Mapping[str, Any]) -> None:
     _int(demo, "rollouts", 1, "demo.")
     _int(demo, "depth", 1, "demo.")
     _num(demo, "c", 0.0, "demo.")
-    if demo.get("rollout_policy") not in ("random", "network", "safe_random"):
-        raise ValueError(
-            f"demo.rollout_policy must be random | network | safe_random, got {demo.get('rollout_policy')!r}"
-        )
     _check_research_options(cfg, k)
     algo = cfg["algo"]
     if algo.get("name") not in ALGOS:
@@ -382,11 +378,11 @@ def check_init(init: str | Path, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
     """The research options of issues 11-12 (docs/mcts.md): ``demo.trigger``, ``demo.acting``, ``demo.planner``,
-    ``demo.tie_break``,
+    ``demo.tie_break``, ``demo.rollout_policy``,
     ``demo.budget`` (+ ``adaptive_ratio``), ``demo.action_filter``, ``demo.opponent_model`` (+ ``opp_model_lr``,
     ``opp_model_steps``), and ``model.action_filter: safe``, whose demonstrators must filter too (missing keys take
     the paper's values)."""
-    from ..mcts.demonstrator import ACTINGS, BUDGETS, PLANNERS, TRIGGERS
+    from ..mcts.demonstrator import ACTINGS, BUDGETS, PLANNERS, ROLLOUT_POLICIES, TRIGGERS
     from ..mcts.uct import ACTION_FILTERS, OPPONENT_MODELS, TIE_BREAKS
 
     demo = cfg["demo"]
@@ -398,6 +394,7 @@ def _check_research_options(cfg: Mapping[str, Any], k: int) -> None:
         ("action_filter", ACTION_FILTERS, "none"),
         ("opponent_model", tuple(OPPONENT_MODELS), "random"),
         ("tie_break", TIE_BREAKS, "first"),
+        ("rollout_policy", ROLLOUT_POLICIES, "random"),
     ):
         if demo.get(key, default) not in choices:
             raise ValueError(f"demo.{key} must be one of {' | '.join(choices)}, got {demo.get(key)!r}")

@@ -60,8 +60,9 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         model_cfg = cfg.get("model", {})
         masked = bool(model_cfg.get("masked_actions", False))
         actor = ActingPolicy(model, masked=masked, safe=model_cfg.get("action_filter", "none") == "safe")
-    rollout_policy = None
-    if demo.get("rollout_policy", "random") == "network":
+    rollout_policy, rollout_self = None, demo.get("rollout_policy", "random")
+    if rollout_self == "network":  # the network's probabilities replace the searcher's own (random) rollout moves
+        rollout_self = "random"
         from ..mcts.demonstrator import make_network_rollout_policy
 
         k = model_options(cfg.get("model"))["danger_planes"]
@@ -83,6 +84,6 @@ def make_demonstrator(cfg: dict[str, Any], seed: int, model: nn.Module) -> Tenso
         opp_model_steps=int(demo.get("opp_model_steps", 4)),
         acting=acting,
         planner=demo.get("planner", "uct"),
-        rollout_self="safe_random" if demo.get("rollout_policy", "random") == "safe_random" else "random",
+        rollout_self=rollout_self,
         tie_break=demo.get("tie_break", "first"),
     )

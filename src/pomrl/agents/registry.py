@@ -112,8 +112,10 @@ class MCTSAgent:
 
 def _make_mcts(cfg: Any) -> Agent:
     demo = cfg.demo
+    from ..mcts.uct import ROLLOUT_SELF
+
     rollout_self = str(demo.get("rollout_policy", "random"))
-    if rollout_self not in ("random", "safe_random"):
+    if rollout_self not in ROLLOUT_SELF:
         raise ValueError(
             f"demo.rollout_policy={rollout_self!r}: evaluate runs UCT with random (the paper) or safe_random "
             "rollouts only (network rollouts need a trained network)"

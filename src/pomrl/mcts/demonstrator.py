@@ -37,13 +37,16 @@ from ..agents.safe_random import safe_action_mask_batch
 from ..sim.constants import A_AMMO, A_BLAST, A_KICK, AGENT_FIELDS, NUM_ACTIONS, OFF_AGENTS
 from .budget import AdaptiveBudget
 from .danger import is_danger_batch
-from .uct import DEFAULT_C, DEFAULT_DEPTH, UCTSearch
+from .uct import DEFAULT_C, DEFAULT_DEPTH, ROLLOUT_SELF, UCTSearch
 
 OUT_KEYS = ["action", "expert_action", "mcts_visits", "mcts_values", "planner_step", "mcts_rollouts"]
 TRIGGERS = ("always", "danger")
 BUDGETS = ("fixed", "adaptive")
 ACTINGS = ("planner", "learner")
 PLANNERS = ("uct", "safe_random")
+#: ``demo.rollout_policy``: the searcher's own rollout moves (:data:`pomrl.mcts.uct.ROLLOUT_SELF`), or ``network``
+#: (PI-A3C-NN: the worker's policy head biases them)
+ROLLOUT_POLICIES = (*ROLLOUT_SELF, "network")
 
 
 class UCTDemonstrator(TensorDictModuleBase):
