@@ -91,7 +91,7 @@ def test_the_figures_are_medians_over_the_workers_and_skip_those_gone_from_the_f
 
     workers = {1: {"rss": 400.0, "pss": 150.0}, 2: {"rss": 420.0, "pss": 170.0}, 3: {"rss": 380.0, "pss": math.nan}}
     got = {"first_update_s": 21.0, "workers": workers, "cfg": {"start_method": "forkserver"}, "wall_s": 38.0}
-    monkeypatch.setattr(sb, "measure_startup", lambda *shape: got)
+    monkeypatch.setattr(sb, "measure_startup", lambda *shape: got if "allow_oversubscribe=true" in shape else None)
     monkeypatch.setattr(sb, "import_floor_mb", lambda: {"python": {"rss": 8.0}, "preload": {"rss": 380.0}})
     figs = sb.run()
     assert figs["paper_shape_first_update_s"]["value"] == 21.0

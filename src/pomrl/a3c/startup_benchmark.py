@@ -205,7 +205,8 @@ def run(quick: bool = False) -> dict[str, dict]:
     """The workers figures (see the module docstring); ``quick`` runs 4 workers instead of 24."""
     shape = ("workers=4", "k=1", "env.num_envs=1") if quick else PAPER_SHAPE
     load = os.getloadavg()[0]
-    got = measure_startup(*shape)
+    # the memory guard's estimate (0.5 GB a worker) would refuse 24 workers below 12 GB, where they need ~2.5 GB
+    got = measure_startup(*shape, "allow_oversubscribe=true")
     cfg, workers = got["cfg"], got["workers"]
     n = len(workers)
     rss = statistics.median(m["rss"] for m in workers.values()) if workers else float("nan")
