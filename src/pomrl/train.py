@@ -67,14 +67,13 @@ def job_command(resume: str | None = None) -> list[str]:
     from hydra.types import RunMode
 
     hc = HydraConfig.get()
-    task = list(hc.overrides.task)
-    if f"resume={AUTO}" in task:
-        here = Path.cwd()
+    task, auto = list(hc.overrides.task), f"resume={AUTO}"
+    if auto in task:
         where = Path(resume).resolve() if resume else None
-        if where is not None and where.is_relative_to(here):
-            where = where.relative_to(here)
-        named = [f"resume={hydra_quoted(str(where))}"] if where is not None else []
-        task = [a for t in task for a in (named if t == f"resume={AUTO}" else [t])]
+        if where is not None and where.is_relative_to(Path.cwd()):
+            where = where.relative_to(Path.cwd())
+        i = task.index(auto)
+        task[i : i + 1] = [f"resume={hydra_quoted(str(where))}"] if where is not None else []
     cmd = ["python", "-m", "pomrl.train", *task]
     if hc.mode == RunMode.MULTIRUN:
         cmd.append("hydra.mode=RUN")

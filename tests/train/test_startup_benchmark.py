@@ -11,6 +11,7 @@ import time
 
 import pytest
 
+from pomrl.a3c.metrics import read_metrics
 from pomrl.a3c.startup_benchmark import TreeSampler, first_update_s, import_floor_mb, measure_startup
 
 # run with no argument: starts a copy of itself with argument "mid", which starts two sleeping leaves, one of them
@@ -65,9 +66,9 @@ def test_the_sampler_counts_the_leaves_as_workers_and_leaves_out_the_resource_tr
 def test_the_first_update_is_the_first_row_with_frames(tmp_path):
     p = tmp_path / "metrics.csv"
     p.write_text("frames,wall_s\n0,2.0\n0,4.1\n640,6.2\n1280,8.3\n")
-    assert first_update_s(p) == pytest.approx(6.2)
+    assert first_update_s(read_metrics(p)) == pytest.approx(6.2)
     p.write_text("frames,wall_s\n0,2.0\n")
-    assert math.isnan(first_update_s(p))
+    assert math.isnan(first_update_s(read_metrics(p)))
 
 
 def test_the_import_floor_grows_with_each_import():

@@ -11,6 +11,7 @@ whatever else runs: the load average at the start is part of the reference text.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 
@@ -43,17 +44,25 @@ def bench_config(seconds: float, *overrides: str) -> dict:
     return cfg
 
 
+def run_bench_training(cfg: dict, around=None) -> dict:
+    """Run the benchmark config ``cfg`` in a temporary directory, its status lines discarded, inside the context
+    manager ``around`` when given (e.g. a memory sampler); returns its metrics (:func:`read_metrics`);
+    RuntimeError unless the run finished."""
+    from .runner import run_training
+
+    with tempfile.TemporaryDirectory(prefix="pomrl-bench-") as d, open(os.devnull, "w") as devnull:
+        with around if around is not None else contextlib.nullcontext():
+            res = run_training(cfg, d, stream=devnull)
+        if res.status != "finished":
+            raise RuntimeError(f"benchmark run {res.status}: {res.error}")
+        return read_metrics(os.path.join(d, "metrics.csv"))
+
+
 def measure_fps(seconds: float, *overrides: str, warmup_s: float = 10.0) -> tuple[float, float, float, dict]:
     """Run a time-limited training with ``overrides``; returns (frames/s after warm-up, frames per worker
     CPU-second over the same rows, the demonstrators' frames/s over the same rows, config)."""
-    from .runner import run_training
-
     cfg = bench_config(seconds + warmup_s, *overrides)
-    with tempfile.TemporaryDirectory(prefix="pomrl-bench-") as d, open(os.devnull, "w") as devnull:
-        res = run_training(cfg, d, stream=devnull)
-        if res.status != "finished":
-            raise RuntimeError(f"benchmark run {res.status}: {res.error}")
-        m = read_metrics(os.path.join(d, "metrics.csv"))
+    m = run_bench_training(cfg)
     frames, wall, cpu = m["frames"], m["wall_s"], m["cpu_s"]
     start = next((i for i in range(len(frames)) if frames[i] > 0 and wall[i] >= wall[0] + warmup_s), None)
     if start is None or start >= len(frames) - 1:

@@ -18,46 +18,20 @@ multiprocessing's resource tracker.
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
 import statistics
 import subprocess
 import sys
-import tempfile
 import threading
 import time
-from pathlib import Path
-
-from .metrics import read_metrics
 
 #: issue 13 item 6: the paper's shape reaches its first update within 30 s, at most 300 MB resident per worker
 TARGETS = {"paper_shape_first_update_s": "<= 30", "worker_rss_mb": "<= 300"}
 #: the paper's shape of issue 13 item 6 (24 one-game workers, 3 of them demonstrators)
 PAPER_SHAPE = ("workers=24", "k=3", "env.num_envs=1")
-
-_IMPORT_PROBE = """
-import json, sys
-def mem():
-    out = {}
-    with open("/proc/self/smaps_rollup") as f:
-        for line in f:
-            key, _, rest = line.partition(":")
-            if key in ("Rss", "Pss"):
-                out[key.lower()] = int(rest.split()[0]) / 1024
-    return out
-steps = {"python": mem()}
-import torch
-steps["torch"] = mem()
-import numba
-steps["numba"] = mem()
-import torchrl
-steps["torchrl"] = mem()
-for name in sys.argv[1:]:
-    __import__(name)
-steps["preload"] = mem()
-print(json.dumps(steps))
-"""
 
 
 def smaps_mb(pid: int) -> dict[str, float] | None:
@@ -72,6 +46,23 @@ def smaps_mb(pid: int) -> dict[str, float] | None:
     except (OSError, ValueError, IndexError):
         return None
     return out if len(out) == 2 else None
+
+
+#: run in a fresh interpreter after :func:`smaps_mb`'s own source: its RSS / PSS after each import step
+_IMPORT_STEPS = """
+import json, os, sys
+steps = {"python": smaps_mb(os.getpid())}
+import torch
+steps["torch"] = smaps_mb(os.getpid())
+import numba
+steps["numba"] = smaps_mb(os.getpid())
+import torchrl
+steps["torchrl"] = smaps_mb(os.getpid())
+for name in sys.argv[1:]:
+    __import__(name)
+steps["preload"] = smaps_mb(os.getpid())
+print(json.dumps(steps))
+"""
 
 
 def children_of(root: int) -> dict[int, int]:
@@ -170,13 +161,13 @@ def import_floor_mb(modules=None) -> dict[str, dict[str, float]]:
     from .runner import FORKSERVER_PRELOAD
 
     names = list(FORKSERVER_PRELOAD if modules is None else modules)
-    out = subprocess.run([sys.executable, "-c", _IMPORT_PROBE, *names], capture_output=True, text=True, check=True)
+    probe = inspect.getsource(smaps_mb) + _IMPORT_STEPS  # the sampler's own reader, in an interpreter of its own
+    out = subprocess.run([sys.executable, "-c", probe, *names], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def first_update_s(metrics_csv: str | Path) -> float:
-    """The ``wall_s`` of the first metrics row with frames (nan if there is none)."""
-    m = read_metrics(str(metrics_csv))
+def first_update_s(m: dict) -> float:
+    """The ``wall_s`` of the first row with frames of the metrics ``m`` (:func:`read_metrics`; nan if none)."""
     for frames, wall in zip(m["frames"], m["wall_s"], strict=True):
         if frames > 0:
             return float(wall)
@@ -186,19 +177,14 @@ def first_update_s(metrics_csv: str | Path) -> float:
 def measure_startup(*overrides: str, total_frames: int = 3000, every_s: float = 1.0) -> dict:
     """Run a short training of ``total_frames`` in the shape of ``overrides`` under a :class:`TreeSampler`;
     returns its first-update time, each worker's peak memory, the config and the run's wall time."""
-    from .benchmark import bench_config
-    from .runner import run_training
+    from .benchmark import bench_config, run_bench_training
 
     cfg = bench_config(300.0, *overrides, f"total_frames={int(total_frames)}")  # the last value of a key wins
-    with tempfile.TemporaryDirectory(prefix="pomrl-bench-") as d, open(os.devnull, "w") as devnull:
-        t0 = time.monotonic()
-        with TreeSampler(every_s=every_s) as sampler:
-            res = run_training(cfg, d, stream=devnull)
-        wall = time.monotonic() - t0
-        if res.status != "finished":
-            raise RuntimeError(f"benchmark run {res.status}: {res.error}")
-        first = first_update_s(Path(d) / "metrics.csv")
-    return {"first_update_s": first, "workers": sampler.workers(), "cfg": cfg, "wall_s": wall}
+    sampler = TreeSampler(every_s=every_s)
+    t0 = time.monotonic()
+    m = run_bench_training(cfg, around=sampler)
+    wall = time.monotonic() - t0
+    return {"first_update_s": first_update_s(m), "workers": sampler.workers(), "cfg": cfg, "wall_s": wall}
 
 
 def run(quick: bool = False) -> dict[str, dict]:
